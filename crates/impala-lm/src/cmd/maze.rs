@@ -1,0 +1,6 @@
+//! PLACEHOLDER: replaced by the owner of this subcommand.
+#[derive(clap::Args)]
+pub struct Args {}
+pub fn run(_args: Args) -> anyhow::Result<()> {
+    anyhow::bail!("not built yet")
+}

@@ -1,0 +1,52 @@
+//! `impala-lm`: the command line. All logic lives in the library crates; each
+//! subcommand parses its flags, validates them, and hands over to one function.
+
+mod cmd;
+
+use std::process::ExitCode;
+
+use clap::{Parser, Subcommand};
+
+/// Learning exploration and coverage from pixels: IMPALA-LM in a DeepMind-Lab-like maze world.
+#[derive(Parser)]
+#[command(name = "impala-lm", version, about)]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand)]
+enum Command {
+    /// Print a random maze exactly as labmaze 1.0.6 `RandomMaze` would.
+    Maze(cmd::maze::Args),
+    /// Look at the world: render views and maps, replay action sequences.
+    #[command(subcommand)]
+    Lab(cmd::lab::LabCommand),
+    /// Measure speed: the lab, the network, end-to-end training.
+    #[command(subcommand)]
+    Bench(cmd::bench::BenchCommand),
+}
+
+fn main() -> ExitCode {
+    let cli = Cli::parse();
+    tracing_subscriber::fmt()
+        .with_env_filter(
+            tracing_subscriber::EnvFilter::try_from_default_env()
+                .unwrap_or_else(|_| tracing_subscriber::EnvFilter::new("info")),
+        )
+        .with_writer(std::io::stderr)
+        .init();
+    let result = match cli.command {
+        Command::Maze(args) => cmd::maze::run(args),
+        Command::Lab(command) => cmd::lab::run(command),
+        Command::Bench(command) => cmd::bench::run(command),
+    };
+    match result {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(err) => {
+            eprintln!("impala-lm: error: {err:#}");
+            // Exit code 2: the input was wrong (bad flags, bad configuration, bad files).
+            ExitCode::from(2)
+        }
+    }
+}
