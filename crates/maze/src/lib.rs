@@ -46,6 +46,9 @@ mod rng;
 /// (quadratic in the width) bounded.
 pub const MAX_SIDE: usize = 1001;
 
+/// Largest count parameter: labmaze stores counts in a C++ `int`.
+const MAX_INT: usize = i32::MAX as usize;
+
 /// Parameters of labmaze's `RandomMaze` (ENV_SPEC §2.1). `Default` = labmaze 1.0.6's
 /// defaults (`labmaze/cc/defaults.h`, height/width from `random_maze.py`).
 #[derive(Clone, Debug, PartialEq)]
@@ -210,6 +213,17 @@ impl MazeParams {
                     side - 1
                 ),
             ));
+        }
+        // labmaze takes these as C++ `int`s; larger values have no labmaze equivalent.
+        for (name, v) in [
+            ("max_rooms", self.max_rooms),
+            ("retry_count", self.retry_count),
+            ("spawns_per_room", self.spawns_per_room),
+            ("objects_per_room", self.objects_per_room),
+        ] {
+            if v > MAX_INT {
+                return Err(invalid(name, v, format!("must be in 0..={MAX_INT}")));
+            }
         }
         let p = self.extra_connection_probability;
         if !(0.0..=1.0).contains(&p) {
