@@ -95,6 +95,7 @@ def cases():
                    extra_connection_probability=1.0, has_doors=True, random_seed=s)
     for s in (0, 1, -1, 2**31 - 1, -2**31):
         yield dict(height=11, width=11, random_seed=s, **SMALL, **DMLAB_TOKENS)
+    yield dict(random_seed=1)  # RandomMaze(random_seed=1): every default
 
 
 def main():
