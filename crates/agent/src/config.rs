@@ -1,0 +1,372 @@
+//! Agent configuration: which auxiliary modules exist, how losses are weighted, and every
+//! IMPALA hyper-parameter, with thesis Table 5-4 / scalable_agent defaults. Parsed and
+//! validated here, before any tensor is built ("parse, then build").
+
+use crate::AgentError;
+
+/// Which auxiliary tasks (thesis §4-2) are switched on.
+///
+/// All `false` is plain IMPALA: no auxiliary modules are built at all and the core LSTM sees
+/// `[encoder 256, one-hot previous action, clipped previous reward]` only.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct AuxSet {
+    /// Pose estimation (eq. 4-1): position (3-D, /100) regression and 12-bin yaw classification.
+    pub pose: bool,
+    /// Consistent position estimation (eq. 4-2) on consecutive position differences.
+    pub consistency: bool,
+    /// Local map prediction (eq. 4-3), S×S occupancy excerpt.
+    pub map: bool,
+    /// Reward prediction (eq. 4-4): {zero, positive} class of the next reward.
+    pub reward: bool,
+}
+
+impl AuxSet {
+    /// Plain IMPALA: no auxiliary task.
+    pub const fn none() -> Self {
+        AuxSet { pose: false, consistency: false, map: false, reward: false }
+    }
+
+    /// Full IMPALA-LM: every auxiliary task.
+    pub const fn all() -> Self {
+        AuxSet { pose: true, consistency: true, map: true, reward: true }
+    }
+
+    /// Whether the pose LSTM (and its position/yaw/reward heads) exists: it serves the pose,
+    /// consistency and reward tasks (Appendix A D/E).
+    pub fn has_pose_module(&self) -> bool {
+        self.pose || self.consistency || self.reward
+    }
+
+    /// Whether any auxiliary task is on.
+    pub fn any(&self) -> bool {
+        self.has_pose_module() || self.map
+    }
+}
+
+impl Default for AuxSet {
+    fn default() -> Self {
+        AuxSet::all()
+    }
+}
+
+/// Fixed auxiliary weights λ of eq. (4-8); a term whose task is off is ignored.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct AuxLambdas {
+    /// λ_p, position MSE (4-1).
+    pub position: f64,
+    /// λ_q, yaw cross-entropy (4-1).
+    pub yaw: f64,
+    /// λ_ce, consistency MSE (4-2).
+    pub consistency: f64,
+    /// λ_M, local-map MSE (4-3).
+    pub map: f64,
+    /// λ_r, reward cross-entropy (4-4).
+    pub reward: f64,
+}
+
+impl Default for AuxLambdas {
+    /// All 1.0, as in thesis §5-3 ("the fixed weights are set equal to one").
+    fn default() -> Self {
+        AuxLambdas { position: 1.0, yaw: 1.0, consistency: 1.0, map: 1.0, reward: 1.0 }
+    }
+}
+
+/// How the auxiliary losses are combined with the IMPALA loss.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Weighting {
+    /// Eq. (4-8): `L = L_IMPALA + Σ_i λ_i L_i`.
+    Fixed(AuxLambdas),
+    /// Eq. (4-9): `L = L_IMPALA e^{-α} + α + Σ_i (L_i e^{-β_i} + β_i)`, α and β_i trainable
+    /// log-variances, initialised at 0 and trained by the same optimiser.
+    Learned,
+}
+
+impl Default for Weighting {
+    /// Learned: the thesis uses learned weights for every evaluation after §5-3.
+    fn default() -> Self {
+        Weighting::Learned
+    }
+}
+
+/// Reward clipping of the V-trace rewards and the reward input (AGENT_SPEC §5.4).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum RewardClipping {
+    /// `clip(r, −1, 1)` (scalable_agent default).
+    AbsOne,
+    /// `s = tanh(r/5); 5·(0.3·s if r < 0 else s)`.
+    SoftAsymmetric,
+}
+
+/// Layer widths of the network. The default is Appendix A; tests use tiny sizes so that
+/// double-precision gradient checks stay fast.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct NetSizes {
+    /// Output channels of the three encoder sections (Appendix A B: 16, 32, 32).
+    pub channels: [i64; 3],
+    /// Residual blocks per section (2).
+    pub res_blocks: usize,
+    /// Encoder fully connected width (256).
+    pub encoder_out: i64,
+    /// Core LSTM width (256).
+    pub core_hidden: i64,
+    /// Pose LSTM width (128).
+    pub pose_hidden: i64,
+    /// Hidden layer of the position head (128).
+    pub position_hidden: i64,
+    /// Hidden layer of the reward head (64).
+    pub reward_hidden: i64,
+    /// Width of both hidden layers of the local-map decoder (256).
+    pub map_hidden: i64,
+    /// Number of yaw bins (12 bins of 30°).
+    pub yaw_bins: i64,
+}
+
+impl Default for NetSizes {
+    fn default() -> Self {
+        NetSizes {
+            channels: [16, 32, 32],
+            res_blocks: 2,
+            encoder_out: 256,
+            core_hidden: 256,
+            pose_hidden: 128,
+            position_hidden: 128,
+            reward_hidden: 64,
+            map_hidden: 256,
+            yaw_bins: 12,
+        }
+    }
+}
+
+/// Everything the network, the losses and the optimiser need. `Default` is thesis Table 5-4
+/// (which is scalable_agent's defaults, AGENT_SPEC §1) with every auxiliary task on.
+#[derive(Debug, Clone, PartialEq)]
+pub struct AgentConfig {
+    /// Auxiliary tasks; default all on (IMPALA-LM).
+    pub aux: AuxSet,
+    /// Auxiliary weighting, default learned (4-9).
+    pub weighting: Weighting,
+    /// Number of discrete actions (6, thesis Table 5-3).
+    pub num_actions: i64,
+    /// Observation height in pixels (72).
+    pub obs_height: i64,
+    /// Observation width in pixels (96).
+    pub obs_width: i64,
+    /// Side S of the local-map excerpt, S×S cells (20, Table 5-2).
+    pub map_size: i64,
+    /// Discount γ (0.99).
+    pub discount: f64,
+    /// λ_V, baseline loss scale (0.5).
+    pub baseline_cost: f64,
+    /// λ_H, entropy loss scale (0.00025).
+    pub entropy_cost: f64,
+    /// λ_π, policy loss scale (1.0).
+    pub policy_cost: f64,
+    /// ρ̄, clip of the importance weights inside δ_t (1.0).
+    pub rho_bar: f64,
+    /// c̄, clip of the trace coefficients (1.0).
+    pub c_bar: f64,
+    /// ρ̄_pg, clip of the policy-gradient importance weights (1.0).
+    pub rho_bar_pg: f64,
+    /// Reward clipping (abs_one).
+    pub reward_clipping: RewardClipping,
+    /// Base learning rate (0.00048), annealed linearly by [`crate::lr_at`].
+    pub learning_rate: f64,
+    /// RMSProp decay (0.99).
+    pub rmsprop_decay: f64,
+    /// RMSProp ε, inside the square root (0.1).
+    pub rmsprop_epsilon: f64,
+    /// RMSProp momentum (0.0).
+    pub rmsprop_momentum: f64,
+    /// Optional global-norm gradient clipping; `None` (scalable_agent has none).
+    pub grad_clip_norm: Option<f64>,
+    /// `true`: IMPALA terms are sums over time and batch (scalable_agent); `false`: means.
+    /// Auxiliary terms are always means over samples (1/N in eq. 4-1…4-4).
+    pub sum_losses: bool,
+    /// Channels-last memory layout for the convolution stack (faster with oneDNN on CPU).
+    pub channels_last: bool,
+    /// Run the encoder's convolutions and linear layer in bfloat16 (LSTMs, heads, losses and
+    /// the optimiser stay in the parameter precision).
+    pub bf16: bool,
+    /// Layer widths (Appendix A by default).
+    pub sizes: NetSizes,
+}
+
+impl Default for AgentConfig {
+    fn default() -> Self {
+        AgentConfig {
+            aux: AuxSet::all(),
+            weighting: Weighting::Learned,
+            num_actions: 6,
+            obs_height: 72,
+            obs_width: 96,
+            map_size: 20,
+            discount: 0.99,
+            baseline_cost: 0.5,
+            entropy_cost: 0.00025,
+            policy_cost: 1.0,
+            rho_bar: 1.0,
+            c_bar: 1.0,
+            rho_bar_pg: 1.0,
+            reward_clipping: RewardClipping::AbsOne,
+            learning_rate: 0.00048,
+            rmsprop_decay: 0.99,
+            rmsprop_epsilon: 0.1,
+            rmsprop_momentum: 0.0,
+            grad_clip_norm: None,
+            sum_losses: true,
+            channels_last: false,
+            bf16: false,
+            sizes: NetSizes::default(),
+        }
+    }
+}
+
+fn check(ok: bool, field: &'static str, value: impl ToString, allowed: &'static str) -> Result<(), AgentError> {
+    if ok {
+        Ok(())
+    } else {
+        Err(AgentError::InvalidConfig { field, value: value.to_string(), allowed })
+    }
+}
+
+impl AgentConfig {
+    /// Checks every field; the error names the field, its value and the allowed range.
+    pub fn validate(&self) -> Result<(), AgentError> {
+        let finite_nonneg = |x: f64| x.is_finite() && x >= 0.0;
+        check(self.num_actions >= 2, "num_actions", self.num_actions, ">= 2")?;
+        check(self.obs_height >= 1, "obs_height", self.obs_height, ">= 1")?;
+        check(self.obs_width >= 1, "obs_width", self.obs_width, ">= 1")?;
+        check(self.map_size >= 1, "map_size", self.map_size, ">= 1")?;
+        check((0.0..=1.0).contains(&self.discount), "discount", self.discount, "[0, 1]")?;
+        check(finite_nonneg(self.baseline_cost), "baseline_cost", self.baseline_cost, "finite, >= 0")?;
+        check(finite_nonneg(self.entropy_cost), "entropy_cost", self.entropy_cost, "finite, >= 0")?;
+        check(finite_nonneg(self.policy_cost), "policy_cost", self.policy_cost, "finite, >= 0")?;
+        check(self.rho_bar > 0.0 && !self.rho_bar.is_nan(), "rho_bar", self.rho_bar, "> 0")?;
+        check(self.c_bar > 0.0 && !self.c_bar.is_nan(), "c_bar", self.c_bar, "> 0")?;
+        check(self.rho_bar_pg > 0.0 && !self.rho_bar_pg.is_nan(), "rho_bar_pg", self.rho_bar_pg, "> 0")?;
+        check(
+            self.learning_rate.is_finite() && self.learning_rate > 0.0,
+            "learning_rate",
+            self.learning_rate,
+            "finite, > 0",
+        )?;
+        check((0.0..1.0).contains(&self.rmsprop_decay), "rmsprop_decay", self.rmsprop_decay, "[0, 1)")?;
+        check(
+            self.rmsprop_epsilon.is_finite() && self.rmsprop_epsilon > 0.0,
+            "rmsprop_epsilon",
+            self.rmsprop_epsilon,
+            "finite, > 0",
+        )?;
+        check(
+            (0.0..1.0).contains(&self.rmsprop_momentum),
+            "rmsprop_momentum",
+            self.rmsprop_momentum,
+            "[0, 1)",
+        )?;
+        if let Some(c) = self.grad_clip_norm {
+            check(c.is_finite() && c > 0.0, "grad_clip_norm", c, "None or finite > 0")?;
+        }
+        if let Weighting::Fixed(l) = &self.weighting {
+            for (field, v) in [
+                ("weighting.position", l.position),
+                ("weighting.yaw", l.yaw),
+                ("weighting.consistency", l.consistency),
+                ("weighting.map", l.map),
+                ("weighting.reward", l.reward),
+            ] {
+                check(finite_nonneg(v), field, v, "finite, >= 0")?;
+            }
+        }
+        let s = &self.sizes;
+        check(s.channels.iter().all(|&c| c >= 1), "sizes.channels", format!("{:?}", s.channels), "each >= 1")?;
+        for (field, v) in [
+            ("sizes.encoder_out", s.encoder_out),
+            ("sizes.core_hidden", s.core_hidden),
+            ("sizes.pose_hidden", s.pose_hidden),
+            ("sizes.position_hidden", s.position_hidden),
+            ("sizes.reward_hidden", s.reward_hidden),
+            ("sizes.map_hidden", s.map_hidden),
+        ] {
+            check(v >= 1, field, v, ">= 1")?;
+        }
+        check(s.yaw_bins >= 2, "sizes.yaw_bins", s.yaw_bins, ">= 2")?;
+        Ok(())
+    }
+
+    /// Spatial size after the three stride-2 pools: each halves, rounding up (SAME padding).
+    pub fn encoder_grid(&self) -> (i64, i64) {
+        let mut h = self.obs_height;
+        let mut w = self.obs_width;
+        for _ in 0..3 {
+            h = (h + 1) / 2;
+            w = (w + 1) / 2;
+        }
+        (h, w)
+    }
+
+    /// Apply the configured reward clipping (AGENT_SPEC §5.4) to a reward tensor.
+    pub fn clip_rewards(&self, r: &tch::Tensor) -> tch::Tensor {
+        match self.reward_clipping {
+            RewardClipping::AbsOne => r.clamp(-1.0, 1.0),
+            RewardClipping::SoftAsymmetric => {
+                let s = (r / 5.0).tanh();
+                let neg = r.lt(0.0);
+                (s.where_self(&neg.logical_not(), &(&s * 0.3))) * 5.0
+            }
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn default_is_valid_and_matches_table_5_4() {
+        let c = AgentConfig::default();
+        c.validate().unwrap();
+        assert_eq!((c.discount, c.baseline_cost, c.entropy_cost), (0.99, 0.5, 0.00025));
+        assert_eq!((c.learning_rate, c.rmsprop_decay, c.rmsprop_epsilon), (0.00048, 0.99, 0.1));
+        assert_eq!(c.encoder_grid(), (9, 12));
+    }
+
+    #[test]
+    fn validation_names_the_field_and_range() {
+        let cases: Vec<(AgentConfig, &str)> = vec![
+            (AgentConfig { discount: 1.5, ..Default::default() }, "discount"),
+            (AgentConfig { learning_rate: 0.0, ..Default::default() }, "learning_rate"),
+            (AgentConfig { rmsprop_decay: 1.0, ..Default::default() }, "rmsprop_decay"),
+            (AgentConfig { num_actions: 1, ..Default::default() }, "num_actions"),
+            (AgentConfig { grad_clip_norm: Some(-1.0), ..Default::default() }, "grad_clip_norm"),
+            (AgentConfig { rho_bar: f64::NAN, ..Default::default() }, "rho_bar"),
+            (
+                AgentConfig {
+                    weighting: Weighting::Fixed(AuxLambdas { map: -2.0, ..Default::default() }),
+                    ..Default::default()
+                },
+                "weighting.map",
+            ),
+        ];
+        for (cfg, field) in cases {
+            let err = cfg.validate().unwrap_err();
+            match &err {
+                AgentError::InvalidConfig { field: f, .. } => assert_eq!(*f, field),
+                other => panic!("unexpected {other:?}"),
+            }
+            let msg = err.to_string();
+            assert!(msg.contains(field), "{msg}");
+            assert!(msg.contains("allowed"), "{msg}");
+        }
+    }
+
+    #[test]
+    fn soft_asymmetric_clipping() {
+        let c = AgentConfig { reward_clipping: RewardClipping::SoftAsymmetric, ..Default::default() };
+        let r = tch::Tensor::from_slice(&[-10.0f64, 0.0, 2.0]);
+        let got: Vec<f64> = Vec::try_from(c.clip_rewards(&r)).unwrap();
+        let want = [5.0 * 0.3 * (-2.0f64).tanh(), 0.0, 5.0 * (0.4f64).tanh()];
+        for (g, w) in got.iter().zip(want) {
+            assert!((g - w).abs() < 1e-12);
+        }
+    }
+}

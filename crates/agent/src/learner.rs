@@ -1,0 +1,569 @@
+//! The learner step of AGENT_SPEC §5 extended with the thesis's auxiliary losses: re-run the
+//! network over a time-major batch, V-trace, every loss, the (fixed or learned) weighting,
+//! NaN/inf quarantine at the loss and gradient boundary, TF-style RMSProp, checkpoints.
+
+use std::collections::HashMap;
+use std::path::Path;
+
+use tch::{nn, Device, Kind, Tensor};
+
+use crate::checkpoint;
+use crate::losses;
+use crate::rmsprop::RmsProp;
+use crate::vtrace::{vtrace_from_logits, VTraceClips, VTraceReturns};
+use crate::{AgentConfig, AgentError, CoreState, NetOutput, Network, Weighting};
+
+/// Targets are positions divided by this factor (thesis §4-2-1: "normalize the target position
+/// by a factor hundred"; 100 game units = one maze cell, ENV_SPEC).
+pub const POSITION_SCALE: f64 = 100.0;
+
+/// Checkpoint format tag stored in the metadata.
+const FORMAT: &str = "impala-lm-agent/1";
+
+/// One auxiliary loss term.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub enum AuxTerm {
+    /// Position MSE (4-1).
+    Position,
+    /// Yaw cross-entropy (4-1).
+    Yaw,
+    /// Consistency MSE (4-2).
+    Consistency,
+    /// Local-map MSE (4-3).
+    Map,
+    /// Reward cross-entropy (4-4).
+    Reward,
+}
+
+impl AuxTerm {
+    /// All terms in a fixed order.
+    pub const ALL: [AuxTerm; 5] = [AuxTerm::Position, AuxTerm::Yaw, AuxTerm::Consistency, AuxTerm::Map, AuxTerm::Reward];
+
+    /// Short name used in metric tags and checkpoint names.
+    pub fn name(self) -> &'static str {
+        match self {
+            AuxTerm::Position => "position",
+            AuxTerm::Yaw => "yaw",
+            AuxTerm::Consistency => "consistency",
+            AuxTerm::Map => "map",
+            AuxTerm::Reward => "reward",
+        }
+    }
+
+    /// The terms switched on by `cfg.aux`.
+    pub fn enabled(cfg: &AgentConfig) -> Vec<AuxTerm> {
+        let a = &cfg.aux;
+        AuxTerm::ALL
+            .into_iter()
+            .filter(|t| match t {
+                AuxTerm::Position | AuxTerm::Yaw => a.pose,
+                AuxTerm::Consistency => a.consistency,
+                AuxTerm::Map => a.map,
+                AuxTerm::Reward => a.reward,
+            })
+            .collect()
+    }
+
+    fn lambda(self, l: &crate::AuxLambdas) -> f64 {
+        match self {
+            AuxTerm::Position => l.position,
+            AuxTerm::Yaw => l.yaw,
+            AuxTerm::Consistency => l.consistency,
+            AuxTerm::Map => l.map,
+            AuxTerm::Reward => l.reward,
+        }
+    }
+}
+
+/// What the learner needs from B trajectories, time-major [T+1, B] (AGENT_SPEC §4): element 0
+/// is the last step of the previous unroll. Agent output i (action, behaviour logits) was
+/// chosen after env output i−1; env output i (reward, done, observation, targets) is its result.
+#[derive(Debug)]
+pub struct Batch {
+    /// Observations u8 [T+1, B, H, W, 3].
+    pub obs: Tensor,
+    /// Behaviour policy logits μ [T+1, B, A] (index 0 unused by the losses).
+    pub behaviour_logits: Tensor,
+    /// Actions i64 [T+1, B]: actions[i] is the previous action at step i.
+    pub actions: Tensor,
+    /// Raw rewards [T+1, B]: rewards[i] is the reward of the transition into step i.
+    pub rewards: Tensor,
+    /// Done flags bool [T+1, B]: step i is the first observation of a new episode.
+    pub dones: Tensor,
+    /// True positions in game units [T+1, B, 3] (divided by [`POSITION_SCALE`] inside);
+    /// needed by the pose and consistency losses.
+    pub positions: Option<Tensor>,
+    /// True yaw bins i64 [T+1, B] in [0, 12); needed by the pose loss.
+    pub yaw_bins: Option<Tensor>,
+    /// True local-map excerpts [T+1, B, S²] in {0, 1}; needed by the map loss.
+    pub local_maps: Option<Tensor>,
+    /// Level identifiers i64 [T+1, B]; the consistency loss skips pairs whose level changes.
+    /// `None`: only episode boundaries are masked.
+    pub level_ids: Option<Tensor>,
+    /// Core state at the start of the unroll, [B, …] (the actors' state, no gradient).
+    pub initial_state: CoreState,
+}
+
+/// Loss tensors of one batch (scalars). IMPALA terms are unscaled; `impala` applies λ_π, λ_V,
+/// λ_H (4-6); `total` is (4-8) or (4-9).
+#[derive(Debug)]
+pub struct LossTerms {
+    /// Σ −log π·A (4-6).
+    pub policy: Tensor,
+    /// ½ Σ (v_s − V)² (4-6), before λ_V.
+    pub baseline: Tensor,
+    /// Σ π log π (4-6), before λ_H.
+    pub entropy: Tensor,
+    /// L_IMPALA = λ_π·policy + λ_V·baseline + λ_H·entropy (4-5, 4-6).
+    pub impala: Tensor,
+    /// Enabled auxiliary terms, unweighted.
+    pub aux: Vec<(AuxTerm, Tensor)>,
+    /// The optimised loss (4-7 with 4-8 or 4-9).
+    pub total: Tensor,
+    /// Mean policy entropy (logging).
+    pub mean_entropy: Tensor,
+    /// V-trace targets of this batch.
+    pub vtrace: VTraceReturns,
+}
+
+/// Values of one update, plain numbers (f64). Disabled auxiliary terms are `None`.
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct UpdateReport {
+    /// Policy-gradient loss Σ −log π·A.
+    pub policy_loss: f64,
+    /// ½ Σ (v_s − V)², before λ_V.
+    pub baseline_loss: f64,
+    /// Σ π log π, before λ_H.
+    pub entropy_loss: f64,
+    /// L_IMPALA (4-6).
+    pub impala_loss: f64,
+    /// Position MSE (4-1).
+    pub position_loss: Option<f64>,
+    /// Yaw cross-entropy (4-1).
+    pub yaw_loss: Option<f64>,
+    /// Consistency MSE (4-2).
+    pub consistency_loss: Option<f64>,
+    /// Local-map MSE (4-3).
+    pub map_loss: Option<f64>,
+    /// Reward cross-entropy (4-4).
+    pub reward_loss: Option<f64>,
+    /// Total optimised loss.
+    pub total_loss: f64,
+    /// α of (4-9) (learned weighting only).
+    pub alpha: Option<f64>,
+    /// Effective weight of L_IMPALA: e^{−α} (learned) or 1.
+    pub weight_impala: f64,
+    /// (term, β_i) of (4-9) (learned weighting only).
+    pub betas: Vec<(AuxTerm, f64)>,
+    /// (term, effective weight): e^{−β_i} (learned) or λ_i (fixed).
+    pub weights: Vec<(AuxTerm, f64)>,
+    /// Learning rate used.
+    pub learning_rate: f64,
+    /// Mean policy entropy over the batch.
+    pub mean_entropy: f64,
+    /// Global gradient norm before clipping.
+    pub grad_norm: f64,
+    /// Mean V-trace target v_s.
+    pub mean_vs: f64,
+    /// Number of updates applied so far, including this one.
+    pub updates: u64,
+}
+
+impl UpdateReport {
+    /// (tag, value) pairs with CleanRL-like names: `losses/policy`, `losses/map`,
+    /// `weights/beta_map`, `weights/map`, `charts/learning_rate`, …
+    pub fn metrics(&self) -> Vec<(String, f64)> {
+        let mut m = vec![
+            ("losses/policy".to_string(), self.policy_loss),
+            ("losses/baseline".to_string(), self.baseline_loss),
+            ("losses/entropy".to_string(), self.entropy_loss),
+            ("losses/impala".to_string(), self.impala_loss),
+        ];
+        for (term, v) in [
+            (AuxTerm::Position, self.position_loss),
+            (AuxTerm::Yaw, self.yaw_loss),
+            (AuxTerm::Consistency, self.consistency_loss),
+            (AuxTerm::Map, self.map_loss),
+            (AuxTerm::Reward, self.reward_loss),
+        ] {
+            if let Some(v) = v {
+                m.push((format!("losses/{}", term.name()), v));
+            }
+        }
+        m.push(("losses/total".into(), self.total_loss));
+        if let Some(a) = self.alpha {
+            m.push(("weights/alpha".into(), a));
+        }
+        m.push(("weights/impala".into(), self.weight_impala));
+        for (t, b) in &self.betas {
+            m.push((format!("weights/beta_{}", t.name()), *b));
+        }
+        for (t, w) in &self.weights {
+            m.push((format!("weights/{}", t.name()), *w));
+        }
+        m.push(("charts/learning_rate".into(), self.learning_rate));
+        m.push(("losses/mean_entropy".into(), self.mean_entropy));
+        m.push(("losses/grad_norm".into(), self.grad_norm));
+        m.push(("losses/mean_vs".into(), self.mean_vs));
+        m
+    }
+}
+
+/// Linearly annealed learning rate, `base · (1 − min(frames, total)/total)` (AGENT_SPEC §5.9,
+/// TF `polynomial_decay` with power 1 to 0). `total_frames == 0` gives `base`.
+pub fn lr_at(frames: u64, total_frames: u64, base: f64) -> f64 {
+    if total_frames == 0 {
+        return base;
+    }
+    base * (1.0 - frames.min(total_frames) as f64 / total_frames as f64)
+}
+
+/// Network, learned loss weights and optimiser, in one VarStore.
+#[derive(Debug)]
+pub struct Learner {
+    cfg: AgentConfig,
+    vs: nn::VarStore,
+    net: Network,
+    /// α of (4-9), `loss_weights/alpha`.
+    alpha: Option<Tensor>,
+    /// β_i of (4-9), `loss_weights/beta_<term>`.
+    betas: Vec<(AuxTerm, Tensor)>,
+    opt: RmsProp,
+    updates: u64,
+}
+
+fn val(t: &Tensor) -> f64 {
+    f64::try_from(t.detach().to_kind(Kind::Double)).unwrap_or(f64::NAN)
+}
+
+fn need<'a>(t: &'a Option<Tensor>, what: &str, term: AuxTerm) -> Result<&'a Tensor, AgentError> {
+    t.as_ref().ok_or_else(|| AgentError::Shape {
+        what: format!("Batch::{what}"),
+        expected: format!("a tensor (the {} loss is on)", term.name()),
+        got: "None".into(),
+    })
+}
+
+fn check_shape(t: &Tensor, what: &str, dims: &[i64]) -> Result<(), AgentError> {
+    if t.size() != dims {
+        return Err(AgentError::Shape {
+            what: format!("Batch::{what}"),
+            expected: format!("{dims:?}"),
+            got: format!("{:?}", t.size()),
+        });
+    }
+    Ok(())
+}
+
+impl Learner {
+    /// A learner with f32 parameters on `device`; the network is initialised from torch's
+    /// global generator (`tch::manual_seed` first for reproducible runs).
+    pub fn new(cfg: &AgentConfig, device: Device) -> Result<Learner, AgentError> {
+        Learner::with_kind(cfg, device, Kind::Float)
+    }
+
+    /// As [`Learner::new`] with parameters of `kind` (Double for gradient checks).
+    pub fn with_kind(cfg: &AgentConfig, device: Device, kind: Kind) -> Result<Learner, AgentError> {
+        cfg.validate()?;
+        let mut vs = nn::VarStore::new(device);
+        vs.set_kind(kind);
+        let net = Network::new(&vs.root(), cfg)?;
+        let root = vs.root() / "loss_weights";
+        let (alpha, betas) = match cfg.weighting {
+            Weighting::Learned => (
+                Some(root.zeros("alpha", &[])),
+                AuxTerm::enabled(cfg).into_iter().map(|t| (t, root.zeros(&format!("beta_{}", t.name()), &[]))).collect(),
+            ),
+            Weighting::Fixed(_) => (None, Vec::new()),
+        };
+        let mut named: Vec<(String, Tensor)> =
+            vs.variables().into_iter().filter(|(_, t)| t.requires_grad()).collect();
+        named.sort_by(|a, b| a.0.cmp(&b.0));
+        let opt = RmsProp::new(named, cfg.rmsprop_decay, cfg.rmsprop_epsilon, cfg.rmsprop_momentum);
+        Ok(Learner { cfg: cfg.clone(), vs, net, alpha, betas, opt, updates: 0 })
+    }
+
+    /// The network being trained.
+    pub fn network(&self) -> &Network {
+        &self.net
+    }
+
+    /// The VarStore holding the network (at the root) and `loss_weights/*`.
+    pub fn var_store(&self) -> &nn::VarStore {
+        &self.vs
+    }
+
+    /// The configuration.
+    pub fn config(&self) -> &AgentConfig {
+        &self.cfg
+    }
+
+    /// Number of updates applied (restored by [`Learner::load`]).
+    pub fn updates(&self) -> u64 {
+        self.updates
+    }
+
+    /// Copies the network parameters into `dst`, the VarStore of another [`Network`] built
+    /// with the same configuration (e.g. the inference copy used by the actors; any device).
+    pub fn publish(&self, dst: &mut nn::VarStore) -> Result<(), AgentError> {
+        dst.copy(&self.vs).map_err(AgentError::from)
+    }
+
+    /// Computes every loss of `batch` with gradient tracking (no update).
+    pub fn losses(&self, batch: &Batch) -> Result<LossTerms, AgentError> {
+        let out = self.net.unroll(&batch.obs, &batch.actions, &batch.rewards, &batch.dones, &batch.initial_state)?;
+        self.losses_from_output(batch, &out)
+    }
+
+    fn losses_from_output(&self, batch: &Batch, out: &NetOutput) -> Result<LossTerms, AgentError> {
+        let cfg = &self.cfg;
+        let (dev, kind) = (self.net.device(), self.net.kind());
+        let s = batch.actions.size();
+        let (t1, b) = (s[0], s[1]);
+        if t1 < 2 {
+            return Err(AgentError::Shape {
+                what: "Batch::actions".into(),
+                expected: "[T+1, B] with T >= 1".into(),
+                got: format!("{s:?}"),
+            });
+        }
+        let t = t1 - 1;
+        check_shape(&batch.behaviour_logits, "behaviour_logits", &[t1, b, cfg.num_actions])?;
+        let f = |x: &Tensor| x.to_device(dev).to_kind(kind);
+        let head = |x: &Tensor| x.narrow(0, 0, t); // learner outputs 0..T−1
+        let tail = |x: &Tensor| x.narrow(0, 1, t); // agent / env outputs 1..T
+
+        // AGENT_SPEC §5.2–5.5: shift, clip rewards, γ_t = γ·(1 − done_t).
+        let target_logits = head(&out.policy_logits); // [T, B, A]
+        let values = head(&out.baseline); // [T, B]
+        let bootstrap = out.baseline.get(t); // [B]
+        let behaviour_logits = f(&tail(&batch.behaviour_logits)); // [T, B, A]
+        let actions = tail(&batch.actions).to_device(dev); // [T, B]
+        let rewards = cfg.clip_rewards(&f(&tail(&batch.rewards))); // [T, B]
+        let dones = tail(&batch.dones).to_device(dev); // [T, B]
+        let discounts = dones.logical_not().to_kind(kind) * cfg.discount; // [T, B]
+        let vtrace = vtrace_from_logits(
+            &behaviour_logits,
+            &target_logits,
+            &actions,
+            &discounts,
+            &rewards,
+            &values,
+            &bootstrap,
+            VTraceClips { rho_bar: cfg.rho_bar, c_bar: cfg.c_bar, rho_bar_pg: cfg.rho_bar_pg },
+        )?;
+        // (4-6), AGENT_SPEC §5.7
+        let sum = cfg.sum_losses;
+        let policy = losses::policy_gradient_loss(&target_logits, &actions, &vtrace.pg_advantages, sum);
+        let baseline = losses::baseline_loss(&vtrace.vs, &values, sum);
+        let entropy = losses::entropy_loss(&target_logits, sum);
+        let impala = &policy * cfg.policy_cost + &baseline * cfg.baseline_cost + &entropy * cfg.entropy_cost;
+
+        let mut aux = Vec::new();
+        for term in AuxTerm::enabled(cfg) {
+            let missing_head = || AgentError::Shape {
+                what: "network output".into(),
+                expected: format!("the {} head", term.name()),
+                got: "None".into(),
+            };
+            let l = match term {
+                AuxTerm::Position => {
+                    let p = need(&batch.positions, "positions", term)?;
+                    check_shape(p, "positions", &[t1, b, 3])?;
+                    let pred = out.position.as_ref().ok_or_else(missing_head)?;
+                    losses::position_loss(&head(pred), &(f(&head(p)) / POSITION_SCALE)) // (4-1)
+                }
+                AuxTerm::Yaw => {
+                    let y = need(&batch.yaw_bins, "yaw_bins", term)?;
+                    check_shape(y, "yaw_bins", &[t1, b])?;
+                    let (lo, hi) = (i64::try_from(y.min())?, i64::try_from(y.max())?);
+                    if lo < 0 || hi >= cfg.sizes.yaw_bins {
+                        return Err(AgentError::Value {
+                            what: "Batch::yaw_bins".into(),
+                            detail: format!("values in [{lo}, {hi}], allowed [0, {})", cfg.sizes.yaw_bins),
+                        });
+                    }
+                    let logits = out.yaw_logits.as_ref().ok_or_else(missing_head)?;
+                    losses::yaw_loss(&head(logits), &head(y).to_device(dev)) // (4-1)
+                }
+                AuxTerm::Consistency => {
+                    let p = need(&batch.positions, "positions", term)?;
+                    check_shape(p, "positions", &[t1, b, 3])?;
+                    let pred = out.position.as_ref().ok_or_else(missing_head)?;
+                    // pair (i−1, i), i = 1..T: valid iff step i starts no episode, same level
+                    let mut valid = tail(&batch.dones).to_device(dev).logical_not(); // [T, B]
+                    if let Some(ids) = &batch.level_ids {
+                        check_shape(ids, "level_ids", &[t1, b])?;
+                        valid = valid.logical_and(&tail(ids).eq_tensor(&head(ids)).to_device(dev));
+                    }
+                    losses::consistency_loss(pred, &(f(p) / POSITION_SCALE), &valid) // (4-2)
+                }
+                AuxTerm::Map => {
+                    let m = need(&batch.local_maps, "local_maps", term)?;
+                    let s2 = cfg.map_size * cfg.map_size;
+                    check_shape(m, "local_maps", &[t1, b, s2])?;
+                    let pred = out.local_map.as_ref().ok_or_else(missing_head)?;
+                    losses::map_loss(&head(pred), &f(&head(m))) // (4-3)
+                }
+                AuxTerm::Reward => {
+                    let logits = out.reward_logits.as_ref().ok_or_else(missing_head)?;
+                    // output at step i predicts the reward of transition i → i+1 (4-4)
+                    losses::reward_loss(&head(logits), &f(&tail(&batch.rewards)))
+                }
+            };
+            aux.push((term, l));
+        }
+
+        let total = match (&cfg.weighting, &self.alpha) {
+            (Weighting::Learned, Some(alpha)) => {
+                let pairs: Vec<(&Tensor, &Tensor)> = aux
+                    .iter()
+                    .map(|(term, l)| {
+                        let beta = &self.betas.iter().find(|(bt, _)| bt == term).expect("one β per enabled term").1;
+                        (beta, l)
+                    })
+                    .collect();
+                losses::learned_weighting(&impala, alpha, &pairs) // (4-9)
+            }
+            (Weighting::Fixed(lambdas), _) => {
+                let pairs: Vec<(f64, &Tensor)> = aux.iter().map(|(term, l)| (term.lambda(lambdas), l)).collect();
+                losses::fixed_weighting(&impala, &pairs) // (4-8)
+            }
+            (Weighting::Learned, None) => unreachable!("alpha exists whenever the weighting is learned"),
+        };
+        let mean_entropy = tch::no_grad(|| losses::mean_entropy(&target_logits));
+        Ok(LossTerms { policy, baseline, entropy, impala, aux, total, mean_entropy, vtrace })
+    }
+
+    /// One learner update at `learning_rate`. A non-finite loss or gradient norm is an error
+    /// and the parameters are left unchanged (quarantine, as rapier's NaN choke points).
+    pub fn update(&mut self, batch: &Batch, learning_rate: f64) -> Result<UpdateReport, AgentError> {
+        if !(learning_rate.is_finite() && learning_rate >= 0.0) {
+            return Err(AgentError::Value { what: "learning_rate".into(), detail: format!("{learning_rate}, allowed finite >= 0") });
+        }
+        let terms = self.losses(batch)?;
+        let total = val(&terms.total);
+        if !total.is_finite() {
+            return Err(AgentError::NonFinite { what: "total loss".into(), value: total });
+        }
+        let mut params = self.vs.trainable_variables();
+        for p in params.iter_mut() {
+            p.zero_grad();
+        }
+        terms.total.f_backward()?;
+        let grads: Vec<Tensor> = params.iter().map(|p| p.grad()).filter(|g| g.defined()).collect();
+        let sq: Vec<Tensor> = grads.iter().map(|g| g.to_kind(Kind::Double).square().sum(Kind::Double)).collect();
+        let grad_norm = if sq.is_empty() { 0.0 } else { val(&Tensor::stack(&sq, 0).sum(Kind::Double)).sqrt() };
+        if !grad_norm.is_finite() {
+            for p in params.iter_mut() {
+                p.zero_grad();
+            }
+            return Err(AgentError::NonFinite { what: "gradient norm".into(), value: grad_norm });
+        }
+        if let Some(max) = self.cfg.grad_clip_norm {
+            if grad_norm > max {
+                let scale = max / grad_norm;
+                tch::no_grad(|| {
+                    for g in &grads {
+                        let _ = g.shallow_clone().g_mul_scalar_(scale);
+                    }
+                });
+            }
+        }
+        self.opt.step(learning_rate);
+        self.updates += 1;
+
+        let aux_val = |term: AuxTerm| terms.aux.iter().find(|(t, _)| *t == term).map(|(_, l)| val(l));
+        let betas: Vec<(AuxTerm, f64)> = self.betas.iter().map(|(t, b)| (*t, val(b))).collect();
+        let weights = match &self.cfg.weighting {
+            Weighting::Learned => betas.iter().map(|(t, b)| (*t, (-b).exp())).collect(),
+            Weighting::Fixed(l) => AuxTerm::enabled(&self.cfg).into_iter().map(|t| (t, t.lambda(l))).collect(),
+        };
+        let alpha = self.alpha.as_ref().map(val);
+        Ok(UpdateReport {
+            policy_loss: val(&terms.policy),
+            baseline_loss: val(&terms.baseline),
+            entropy_loss: val(&terms.entropy),
+            impala_loss: val(&terms.impala),
+            position_loss: aux_val(AuxTerm::Position),
+            yaw_loss: aux_val(AuxTerm::Yaw),
+            consistency_loss: aux_val(AuxTerm::Consistency),
+            map_loss: aux_val(AuxTerm::Map),
+            reward_loss: aux_val(AuxTerm::Reward),
+            total_loss: total,
+            alpha,
+            weight_impala: alpha.map_or(1.0, |a| (-a).exp()),
+            betas,
+            weights,
+            learning_rate,
+            mean_entropy: val(&terms.mean_entropy),
+            grad_norm,
+            mean_vs: val(&terms.vtrace.vs.mean(Kind::Double)),
+            updates: self.updates,
+        })
+    }
+
+    fn checkpoint_tensors(&self) -> Vec<(String, Tensor)> {
+        let mut all: Vec<(String, Tensor)> = self.vs.variables().into_iter().collect();
+        all.extend(self.opt.state());
+        all.push(("meta/updates".into(), Tensor::from_slice(&[self.updates as i64])));
+        all
+    }
+
+    /// Saves network, learned weights, optimiser state and update count (safetensors with a
+    /// checksum; written atomically).
+    pub fn save(&self, path: impl AsRef<Path>) -> Result<(), AgentError> {
+        let mut meta = HashMap::new();
+        meta.insert("format".to_string(), FORMAT.to_string());
+        meta.insert("config".to_string(), format!("{:?}", self.cfg));
+        checkpoint::write(path.as_ref(), &self.checkpoint_tensors(), meta)
+    }
+
+    /// Restores a file written by [`Learner::save`] with the same configuration. A corrupt file
+    /// or one of another configuration is an error and leaves the learner unchanged.
+    pub fn load(&mut self, path: impl AsRef<Path>) -> Result<(), AgentError> {
+        let path = path.as_ref();
+        let (file, meta) = checkpoint::read(path, self.vs.device())?;
+        if meta.get("format").map(String::as_str) != Some(FORMAT) {
+            return Err(AgentError::Checkpoint {
+                path: path.display().to_string(),
+                reason: format!("format {:?}, expected {FORMAT:?}", meta.get("format")),
+            });
+        }
+        let targets = self.checkpoint_tensors();
+        // Check everything before touching any parameter.
+        for (name, dst) in &targets {
+            let src = file.get(name).ok_or_else(|| checkpoint::missing(path, name))?;
+            checkpoint::check(path, name, dst, src)?;
+        }
+        let known: std::collections::HashSet<&String> = targets.iter().map(|(n, _)| n).collect();
+        let extra: Vec<&String> = file.keys().filter(|k| !known.contains(k)).collect();
+        if !extra.is_empty() {
+            return Err(checkpoint::unexpected(path, &extra));
+        }
+        for (name, dst) in &targets {
+            if name == "meta/updates" {
+                self.updates = i64::try_from(&file[name].get(0))? as u64;
+            } else {
+                checkpoint::assign(path, name, dst, &file[name])?;
+            }
+        }
+        Ok(())
+    }
+}
+
+/// Loads only the network parameters of a learner checkpoint into `vs` (e.g. an inference
+/// or evaluation network built with the same configuration).
+pub fn load_network(vs: &mut nn::VarStore, path: impl AsRef<Path>) -> Result<(), AgentError> {
+    let path = path.as_ref();
+    let (file, _) = checkpoint::read(path, vs.device())?;
+    let vars = vs.variables();
+    for (name, dst) in &vars {
+        let src = file.get(name).ok_or_else(|| checkpoint::missing(path, name))?;
+        checkpoint::check(path, name, dst, src)?;
+    }
+    for (name, dst) in &vars {
+        checkpoint::assign(path, name, dst, &file[name])?;
+    }
+    Ok(())
+}

@@ -1,0 +1,174 @@
+//! Every loss of the thesis as one function: the IMPALA terms (4-6), the auxiliary terms
+//! (4-1…4-4) and the combinations (4-7…4-9). IMPALA terms are sums over time and batch
+//! (scalable_agent) or means; auxiliary terms are means over samples (1/N in the thesis).
+
+use tch::{Kind, Tensor};
+
+use crate::vtrace::action_log_probs;
+
+/// Sum or mean over every element, per `sum` (the `sum_losses` switch).
+fn reduce(x: &Tensor, sum: bool) -> Tensor {
+    if sum {
+        x.sum(x.kind())
+    } else {
+        x.mean(x.kind())
+    }
+}
+
+/// Policy-gradient term of (4-6) / gradient (2-5): `Σ −log π(a_s|x_s) · A_s`.
+/// `target_logits` [T, B, A], `actions` i64 [T, B], `pg_advantages` [T, B] (constants).
+pub fn policy_gradient_loss(target_logits: &Tensor, actions: &Tensor, pg_advantages: &Tensor, sum: bool) -> Tensor {
+    let log_pi = action_log_probs(target_logits, actions); // [T, B]
+    reduce(&(-log_pi * pg_advantages.detach()), sum)
+}
+
+/// Baseline term of (4-6) / gradient (2-4) without λ_V: `½ Σ (v_s − V(x_s))²`.
+/// `vs` [T, B] (constants), `values` [T, B].
+pub fn baseline_loss(vs: &Tensor, values: &Tensor, sum: bool) -> Tensor {
+    reduce(&((vs.detach() - values).square() * 0.5), sum)
+}
+
+/// Entropy term of (4-6) / gradient (2-7) without λ_H: `Σ_s Σ_a π log π` (minus the entropy,
+/// so minimising it raises the entropy). `logits` [T, B, A].
+pub fn entropy_loss(logits: &Tensor, sum: bool) -> Tensor {
+    let log_pi = logits.log_softmax(-1, logits.kind()); // [T, B, A]
+    let neg_entropy = (log_pi.exp() * &log_pi).sum_dim_intlist(-1, false, logits.kind()); // [T, B]
+    reduce(&neg_entropy, sum)
+}
+
+/// Mean policy entropy `−Σ_a π log π` over [T, B] (for logging).
+pub fn mean_entropy(logits: &Tensor) -> Tensor {
+    let log_pi = logits.log_softmax(-1, logits.kind());
+    -(log_pi.exp() * &log_pi).sum_dim_intlist(-1, false, logits.kind()).mean(logits.kind())
+}
+
+/// Position part of (4-1) without λ_p: `1/N Σ_t ‖p_t − p̂_t‖²` (squared residual summed over
+/// x, y, z per sample). `pred`, `target` [T, B, 3], both already divided by 100.
+pub fn position_loss(pred: &Tensor, target: &Tensor) -> Tensor {
+    (target - pred).square().sum_dim_intlist(-1, false, pred.kind()).mean(pred.kind())
+}
+
+/// Orientation part of (4-1) without λ_q: `−1/N Σ_t q_t log q̂_t` with one-hot q_t over the
+/// yaw bins. `logits` [T, B, Y], `bins` i64 [T, B].
+pub fn yaw_loss(logits: &Tensor, bins: &Tensor) -> Tensor {
+    -action_log_probs(logits, bins).mean(logits.kind())
+}
+
+/// Consistent position estimation (4-2) without λ_ce:
+/// `1/N Σ_t ‖(p_t − p_{t−1}) − (p̂_t − p̂_{t−1})‖²` over the valid pairs.
+/// `pred`, `target` [T+1, B, 3] (/100); `valid` [T, B] (bool or 0/1): pair (t, t+1) counts only
+/// when step t+1 is in the same episode and level as step t. Zero when no pair is valid.
+pub fn consistency_loss(pred: &Tensor, target: &Tensor, valid: &Tensor) -> Tensor {
+    let t1 = pred.size()[0];
+    let kind = pred.kind();
+    let d_pred = pred.narrow(0, 1, t1 - 1) - pred.narrow(0, 0, t1 - 1); // [T, B, 3]
+    let d_true = target.narrow(0, 1, t1 - 1) - target.narrow(0, 0, t1 - 1); // [T, B, 3]
+    let sq = (d_true - d_pred).square().sum_dim_intlist(-1, false, kind); // [T, B]
+    let w = valid.to_kind(kind);
+    (sq * &w).sum(kind) / w.sum(kind).clamp_min(1.0)
+}
+
+/// Local-map prediction (4-3) without λ_M: `1/N Σ_t ‖M − M̂‖²`, the element-wise squared
+/// difference summed over all S² pixels per sample. `pred` (sigmoid), `target` [T, B, S²].
+pub fn map_loss(pred: &Tensor, target: &Tensor) -> Tensor {
+    (target - pred).square().sum_dim_intlist(-1, false, pred.kind()).mean(pred.kind())
+}
+
+/// Reward prediction (4-4) without λ_r: `−1/N Σ_t r_t log r̂_t`, two classes {zero, positive}.
+/// `logits` [T, B, 2] (output at step t), `next_rewards` [T, B] raw rewards of transition
+/// t → t+1; class 1 iff the reward is > 0.
+pub fn reward_loss(logits: &Tensor, next_rewards: &Tensor) -> Tensor {
+    let classes = next_rewards.gt(0.0).to_kind(Kind::Int64); // [T, B]
+    -action_log_probs(logits, &classes).mean(logits.kind())
+}
+
+/// Fixed weighting (4-7)/(4-8): `L_base + Σ_i λ_i L_i`. `aux`: pairs (λ_i, L_i).
+pub fn fixed_weighting(base: &Tensor, aux: &[(f64, &Tensor)]) -> Tensor {
+    aux.iter().fold(base.shallow_clone(), |acc, (lambda, l)| acc + *l * *lambda)
+}
+
+/// Learned weighting (4-9): `L_base e^{−α} + α + Σ_i (L_i e^{−β_i} + β_i)` with α, β_i
+/// trainable log-variances (scalars). `aux`: pairs (β_i, L_i).
+pub fn learned_weighting(base: &Tensor, alpha: &Tensor, aux: &[(&Tensor, &Tensor)]) -> Tensor {
+    let first = base * (-alpha).exp() + alpha;
+    aux.iter().fold(first, |acc, (beta, l)| acc + *l * (-*beta).exp() + *beta)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use tch::Device;
+
+    fn t(v: &[f64], dims: &[i64]) -> Tensor {
+        Tensor::from_slice(v).view(dims)
+    }
+    fn val(x: &Tensor) -> f64 {
+        f64::try_from(x).unwrap()
+    }
+
+    #[test]
+    fn learned_weighting_by_hand() {
+        // L_base = 2, α = 0.5; L_1 = 3, β_1 = −1; L_2 = 0.25, β_2 = 2.
+        let base = t(&[2.0], &[]);
+        let alpha = t(&[0.5], &[]);
+        let (l1, b1, l2, b2) = (t(&[3.0], &[]), t(&[-1.0], &[]), t(&[0.25], &[]), t(&[2.0], &[]));
+        let got = val(&learned_weighting(&base, &alpha, &[(&b1, &l1), (&b2, &l2)]));
+        let want = 2.0 * (-0.5f64).exp() + 0.5 + 3.0 * 1.0f64.exp() - 1.0 + 0.25 * (-2.0f64).exp() + 2.0;
+        assert!((got - want).abs() < 1e-12, "{got} vs {want}");
+        // ∂L/∂β_1 = 1 − L_1 e^{−β_1}: zero at β = log L (the optimum of the uncertainty weight).
+        let beta = t(&[3.0f64.ln()], &[]).set_requires_grad(true);
+        learned_weighting(&base, &alpha, &[(&beta, &l1)]).backward();
+        assert!(val(&beta.grad()).abs() < 1e-12);
+        let got = val(&fixed_weighting(&base, &[(0.5, &l1), (2.0, &l2)]));
+        assert!((got - (2.0 + 1.5 + 0.5)).abs() < 1e-12);
+    }
+
+    #[test]
+    fn auxiliary_losses_by_hand() {
+        // 2 samples (T=1, B=2).
+        let pred = t(&[1.0, 2.0, 0.0, 0.5, 0.5, 0.5], &[1, 2, 3]);
+        let target = t(&[1.5, 2.0, 1.0, 0.5, 0.0, 0.5], &[1, 2, 3]);
+        assert!((val(&position_loss(&pred, &target)) - (0.25 + 1.0 + 0.25) / 2.0).abs() < 1e-12);
+        assert!((val(&map_loss(&pred, &target)) - 1.5 / 2.0).abs() < 1e-12);
+        let logits = t(&[0.0, 1.0, 2.0, 0.0], &[1, 2, 2]);
+        let next_r = t(&[0.0, 3.0], &[1, 2]);
+        let lse = |a: f64, b: f64| (a.exp() + b.exp()).ln();
+        let want = ((lse(0.0, 1.0) - 0.0) + (lse(2.0, 0.0) - 0.0)) / 2.0;
+        assert!((val(&reward_loss(&logits, &next_r)) - want).abs() < 1e-12);
+        let bins = Tensor::from_slice(&[1i64, 0]).view([1, 2]);
+        let want = ((lse(0.0, 1.0) - 1.0) + (lse(2.0, 0.0) - 2.0)) / 2.0;
+        assert!((val(&yaw_loss(&logits, &bins)) - want).abs() < 1e-12);
+    }
+
+    #[test]
+    fn consistency_masks_pairs() {
+        // T+1 = 3, B = 1, positions along x only.
+        let pred = t(&[0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 5.0, 0.0, 0.0], &[3, 1, 3]);
+        let target = t(&[0.0, 0.0, 0.0, 2.0, 0.0, 0.0, 2.0, 0.0, 0.0], &[3, 1, 3]);
+        // pair 0: Δtrue 2, Δpred 1 → 1; pair 1: Δtrue 0, Δpred 4 → 16
+        let all = Tensor::ones([2, 1], (Kind::Bool, Device::Cpu));
+        assert!((val(&consistency_loss(&pred, &target, &all)) - 8.5).abs() < 1e-12);
+        let first_only = Tensor::from_slice(&[true, false]).view([2, 1]);
+        assert!((val(&consistency_loss(&pred, &target, &first_only)) - 1.0).abs() < 1e-12);
+        let none = Tensor::zeros([2, 1], (Kind::Bool, Device::Cpu));
+        assert_eq!(val(&consistency_loss(&pred, &target, &none)), 0.0);
+    }
+
+    #[test]
+    fn impala_terms_by_hand() {
+        let logits = t(&[0.0, 0.0, 1.0, 0.0], &[2, 1, 2]);
+        let actions = Tensor::from_slice(&[0i64, 1]).view([2, 1]);
+        let adv = t(&[1.0, -2.0], &[2, 1]);
+        let lse = (1.0f64.exp() + 1.0).ln();
+        let want = -((0.5f64).ln() * 1.0 + (0.0 - lse) * -2.0);
+        assert!((val(&policy_gradient_loss(&logits, &actions, &adv, true)) - want).abs() < 1e-12);
+        assert!((val(&policy_gradient_loss(&logits, &actions, &adv, false)) - want / 2.0).abs() < 1e-12);
+        let vs = t(&[1.0, 2.0], &[2, 1]);
+        let v = t(&[0.0, 4.0], &[2, 1]);
+        assert!((val(&baseline_loss(&vs, &v, true)) - 0.5 * (1.0 + 4.0)).abs() < 1e-12);
+        let p1 = 1.0f64.exp() / (1.0f64.exp() + 1.0);
+        let want = 2.0 * 0.5f64.ln() * 0.5 + (p1 * p1.ln() + (1.0 - p1) * (1.0 - p1).ln());
+        assert!((val(&entropy_loss(&logits, true)) - want).abs() < 1e-12);
+        assert!((val(&mean_entropy(&logits)) + want / 2.0).abs() < 1e-12);
+    }
+}

@@ -1,0 +1,119 @@
+//! RMSProp exactly as TF 1.x `RMSPropOptimizer` (AGENT_SPEC §5.8): the mean-square slot starts
+//! at 1.0 and ε sits inside the square root. tch's own RMSprop starts at 0 with ε outside, which
+//! gives very different first steps, hence this small implementation.
+
+use tch::Tensor;
+
+/// TF-style RMSProp over named parameters, keyed by VarStore name so checkpoints are stable.
+#[derive(Debug)]
+pub struct RmsProp {
+    /// (name, parameter, ms slot, momentum slot)
+    slots: Vec<(String, Tensor, Tensor, Tensor)>,
+    decay: f64,
+    epsilon: f64,
+    momentum: f64,
+}
+
+impl RmsProp {
+    /// Creates slots for `params` (name, trainable tensor): ms = 1, mom = 0.
+    pub fn new(params: Vec<(String, Tensor)>, decay: f64, epsilon: f64, momentum: f64) -> RmsProp {
+        let slots = params
+            .into_iter()
+            .map(|(name, p)| {
+                let ms = p.ones_like().detach();
+                let mom = p.zeros_like().detach();
+                (name, p, ms, mom)
+            })
+            .collect();
+        RmsProp { slots, decay, epsilon, momentum }
+    }
+
+    /// One update with the gradients currently stored in the parameters (`.grad()`):
+    /// ms ← ρ·ms + (1−ρ)·g²; mom ← μ·mom + lr·g/√(ms + ε); θ ← θ − mom (μ = 0: plain RMSProp).
+    /// Parameters without a gradient are left untouched.
+    pub fn step(&mut self, lr: f64) {
+        tch::no_grad(|| {
+            for (_, p, ms, mom) in self.slots.iter_mut() {
+                let g = p.grad();
+                if !g.defined() {
+                    continue;
+                }
+                let _ = ms.g_mul_scalar_(self.decay);
+                let _ = ms.g_add_(&(g.square() * (1.0 - self.decay)));
+                let update = &g * lr / (&*ms + self.epsilon).sqrt();
+                if self.momentum > 0.0 {
+                    let _ = mom.g_mul_scalar_(self.momentum);
+                    let _ = mom.g_add_(&update);
+                    let _ = p.g_sub_(mom);
+                } else {
+                    let _ = p.g_sub_(&update);
+                }
+            }
+        })
+    }
+
+    /// Named optimiser state tensors (`optimizer/ms/<param>` and, with momentum,
+    /// `optimizer/mom/<param>`), for checkpoints.
+    pub fn state(&self) -> Vec<(String, Tensor)> {
+        let mut out = Vec::new();
+        for (name, _, ms, mom) in &self.slots {
+            out.push((format!("optimizer/ms/{name}"), ms.shallow_clone()));
+            if self.momentum > 0.0 {
+                out.push((format!("optimizer/mom/{name}"), mom.shallow_clone()));
+            }
+        }
+        out
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use tch::Kind;
+
+    #[test]
+    fn matches_hand_computation() {
+        // θ = [1, −2], loss = Σ c·θ² with c = [3, 0.5] → g = 2cθ.
+        let p = Tensor::from_slice(&[1.0f64, -2.0]).set_requires_grad(true);
+        let c = Tensor::from_slice(&[3.0f64, 0.5]);
+        let mut opt = RmsProp::new(vec![("p".into(), p.shallow_clone())], 0.99, 0.1, 0.0);
+        let lr = 0.01;
+        let mut theta = [1.0f64, -2.0];
+        let mut ms = [1.0f64, 1.0];
+        for _ in 0..3 {
+            let mut pp = p.shallow_clone();
+            pp.zero_grad();
+            (&p * &p * &c).sum(Kind::Double).backward();
+            opt.step(lr);
+            for i in 0..2 {
+                let g = 2.0 * [3.0, 0.5][i] * theta[i];
+                ms[i] = 0.99 * ms[i] + 0.01 * g * g;
+                theta[i] -= lr * g / (ms[i] + 0.1).sqrt();
+            }
+            let got: Vec<f64> = Vec::try_from(&p.detach()).unwrap();
+            for i in 0..2 {
+                assert!((got[i] - theta[i]).abs() < 1e-14, "{} vs {}", got[i], theta[i]);
+            }
+        }
+        let ms_t: Vec<f64> = Vec::try_from(&opt.state()[0].1).unwrap();
+        assert!((ms_t[0] - ms[0]).abs() < 1e-14);
+    }
+
+    #[test]
+    fn momentum_matches_hand_computation() {
+        let p = Tensor::from_slice(&[0.5f64]).set_requires_grad(true);
+        let mut opt = RmsProp::new(vec![("p".into(), p.shallow_clone())], 0.9, 0.1, 0.5);
+        let (mut theta, mut ms, mut mom) = (0.5f64, 1.0f64, 0.0f64);
+        for _ in 0..3 {
+            let mut pp = p.shallow_clone();
+            pp.zero_grad();
+            (&p * &p).sum(Kind::Double).backward();
+            opt.step(0.1);
+            let g = 2.0 * theta;
+            ms = 0.9 * ms + 0.1 * g * g;
+            mom = 0.5 * mom + 0.1 * g / (ms + 0.1).sqrt();
+            theta -= mom;
+            assert!((f64::try_from(&p.detach()).unwrap() - theta).abs() < 1e-14);
+        }
+    }
+}
