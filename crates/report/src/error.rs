@@ -38,6 +38,12 @@ pub enum ReportError {
         /// What is wrong and how to fix it.
         message: String,
     },
+    /// A report option is out of range.
+    #[error("{message}")]
+    Options {
+        /// Which option and why.
+        message: String,
+    },
     /// Drawing a figure failed.
     #[error("drawing {path}: {message}")]
     Plot {

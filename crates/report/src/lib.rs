@@ -68,10 +68,17 @@
 //! ```
 #![deny(missing_docs)]
 
+mod analysis;
 mod error;
+mod load;
+mod plot;
+mod report;
 pub mod schema;
+pub mod stats;
 
 pub use error::ReportError;
+pub use report::{build_report, CurveSummary, EvalSummary, Report, ReportOptions};
+pub use stats::Band;
 pub use schema::{
     EpisodeRecord, EvalEpisode, EvalFile, EvalRun, ExperimentFile, ExperimentRun, HumanEpisode,
     LearnerRecord, Target, Waypoint,
