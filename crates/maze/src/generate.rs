@@ -320,28 +320,32 @@ fn bend(g: &mut Grid, mut pr: isize, mut pc: isize, n: isize) -> bool {
         }
         for &(vr, vc) in &DIRS {
             let (ur, uc) = (vc, -vr);
-            // P(a, b) = p + a·u + b·v
-            let at = |a: isize, b: isize| (pr + a * ur + b * vr, pc + a * uc + b * vc);
-            let is = |a: isize, b: isize, want: u8| {
-                let (r, c) = at(a, b);
-                g.get(r, c) == want
-            };
-            let matches = (0..n).all(|a| is(a, 0, WALL) && is(a, -1, WALL))
-                && (-1..=n).all(|a| is(a, 1, FLOOR) && is(a, 2, WALL))
-                && is(-2, 1, WALL)
-                && is(n + 1, 1, WALL)
-                && is(-1, 0, FLOOR)
-                && is(n, 0, FLOOR);
+            // Every cell of the pattern must be wall or floor and out-of-bounds is
+            // neither, so a pattern whose bounding box (a ∈ [−2, n+1], b ∈ [−1, 2])
+            // leaves the grid cannot match; inside it, P(a, b) is a plain index.
+            let corner = |a: isize, b: isize| g.index(pr + a * ur + b * vr, pc + a * uc + b * vc);
+            if corner(-2, -1).is_none() || corner(n + 1, 2).is_none() {
+                continue;
+            }
+            let w = g.w as isize;
+            let (p0, du, dv) = (pr * w + pc, ur * w + uc, vr * w + vc);
+            let at = |a: isize, b: isize| (p0 + a * du + b * dv) as usize; // P(a, b) = p + a·u + b·v
+            let e = &g.entity;
+            // The conjunction of §2.4 step 5; the rarely true floor tests come first so most
+            // cells fail after one or two reads (the order does not change the result).
+            let matches = e[at(-1, 0)] == FLOOR
+                && e[at(n, 0)] == FLOOR
+                && e[at(0, 1)] == FLOOR
+                && (0..n).all(|a| e[at(a, 0)] == WALL && e[at(a, -1)] == WALL)
+                && (-1..=n).all(|a| e[at(a, 1)] == FLOOR && e[at(a, 2)] == WALL)
+                && e[at(-2, 1)] == WALL
+                && e[at(n + 1, 1)] == WALL;
             if matches {
                 for a in 0..n {
-                    let (r0, c0) = at(a, 0);
-                    let (r1, c1) = at(a, 1);
-                    let v = g.get(r1, c1);
-                    g.set(r0, c0, v);
+                    g.entity[at(a, 0)] = g.entity[at(a, 1)];
                 }
                 for a in -1..=n {
-                    let (r, c) = at(a, 1);
-                    g.set(r, c, WALL);
+                    g.entity[at(a, 1)] = WALL;
                 }
                 pr -= vr;
                 pc -= vc;
