@@ -1,1 +1,71 @@
-fn main() {}
+//! Renderer throughput, single thread: a fixed walk of views through a generated
+//! 11 × 11 maze (explore_object_locations_small parameters) with its apples, at
+//! 96 × 72 (the agent's view) and 384 × 288 (for people). Prints frames/s.
+//! `cargo bench -p lab --bench render`
+
+use lab::geometry::{Grid, Theme, Themes};
+use lab::render::{Camera, Renderer, Sprite};
+use maze::{generate, MazeParams};
+use std::hint::black_box;
+use std::time::Instant;
+
+fn main() {
+    let params = MazeParams {
+        max_variations: 5,
+        spawns_per_room: 5,
+        spawn_token: b'P',
+        objects_per_room: 4,
+        object_token: b'A',
+        random_seed: 7,
+        ..MazeParams::default()
+    };
+    let maze = generate(&params).expect("maze parameters are valid");
+    let grid = Grid::from_maze(&maze);
+    let mut themes = Themes::all_default();
+    for (i, t) in themes.0.iter_mut().enumerate().skip(1) {
+        *t = Theme { floor: (i * 7 % 20) as u8, wall: (i * 3 % 20) as u8 };
+    }
+    let mut cells = Vec::new();
+    let mut apples = Vec::new();
+    for row in 0..maze.height {
+        for col in 0..maze.width {
+            let (x, y) = grid.cell_centre(row, col);
+            match maze.at(row, col) {
+                b'*' => {}
+                b'A' => {
+                    apples.push(Sprite { x, y, z: 1.0, width: 25.0, height: 30.0 });
+                    cells.push((x, y));
+                }
+                _ => cells.push((x, y)),
+            }
+        }
+    }
+    apples.truncate(apples.len().div_ceil(2)); // half the A cells hold apples (ENV_SPEC §5)
+    // 1024 views: every open cell, offset inside it, at yaws 37° apart.
+    let views: Vec<Camera> = (0..1024)
+        .map(|i| {
+            let (x, y) = cells[i * 7 % cells.len()];
+            let off = (i % 5) as f32 * 8.0 - 16.0;
+            Camera { x: x + off, y: y - off, z: 51.0, yaw_deg: (i * 37 % 360) as f32 - 180.0 }
+        })
+        .collect();
+    for (w, h, frames) in [(96, 72, 200_000), (384, 288, 20_000)] {
+        let mut r = Renderer::new(w, h);
+        let mut out = vec![0u8; w * h * 3];
+        for v in &views {
+            r.render(&grid, &themes, v, &apples, &mut out); // warm-up
+        }
+        let start = Instant::now();
+        for i in 0..frames {
+            r.render(&grid, &themes, &views[i % views.len()], black_box(&apples), &mut out);
+            black_box(&out);
+        }
+        let s = start.elapsed().as_secs_f64();
+        println!(
+            "render {w}x{h}: {frames} frames in {s:.3} s = {:.0} frames/s ({:.2} µs/frame), {} apples, 1 thread",
+            frames as f64 / s,
+            s / frames as f64 * 1e6,
+            apples.len()
+        );
+    }
+}
