@@ -104,7 +104,7 @@ impl Mt19937_64 {
             return;
         }
         let mut i = 1;
-        if n % 2 == 0 {
+        if n & 1 == 0 {
             let j = self.uniform(0, 1) as usize;
             v.swap(1, j);
             i = 2;
@@ -192,13 +192,13 @@ mod tests {
     }
 
     /// Slow literal transcription of libstdc++'s `std::shuffle` (bits/stl_algo.h).
-    fn shuffle_literal(g: &mut Mt19937_64, v: &mut Vec<u32>) {
+    fn shuffle_literal(g: &mut Mt19937_64, v: &mut [u32]) {
         let n = v.len();
         if n == 0 {
             return;
         }
         let mut i = 1;
-        if n % 2 == 0 {
+        if n & 1 == 0 {
             let d = g.uniform(0, 1) as usize;
             v.swap(i, d);
             i += 1;

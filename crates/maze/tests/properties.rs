@@ -30,7 +30,7 @@ fn neighbours(m: &Maze, r: usize, c: usize) -> impl Iterator<Item = (usize, usiz
         .filter_map(move |(dr, dc)| {
             let (nr, nc) = (r as isize + dr, c as isize + dc);
             (nr >= 0 && nc >= 0 && open(m, nr as usize, nc as usize))
-                .then(|| (nr as usize, nc as usize))
+                .then_some((nr as usize, nc as usize))
         })
 }
 
