@@ -25,6 +25,8 @@ enum Command {
     /// Measure speed: the lab, the network, end-to-end training.
     #[command(subcommand)]
     Bench(cmd::bench::BenchCommand),
+    /// Draw the chapter-5 figures and tables of an experiment directory.
+    Report(cmd::report::Args),
 }
 
 fn main() -> ExitCode {
@@ -40,6 +42,7 @@ fn main() -> ExitCode {
         Command::Maze(args) => cmd::maze::run(args),
         Command::Lab(command) => cmd::lab::run(command),
         Command::Bench(command) => cmd::bench::run(command),
+        Command::Report(args) => cmd::report::run(args),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

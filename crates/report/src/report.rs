@@ -157,12 +157,15 @@ fn curve_figures(
             None => labels[0].to_string(),
         };
         let rows = analysis::threshold_rows(&curves, options.threshold, &reference);
-        let title = format!("{name}: return smoothed over {} frames", plot::frames_text(window));
+        let title = format!(
+            "{name}: mean over seeds (band {}), return smoothed over {} frames",
+            options.band.describe(),
+            plot::frames_text(window)
+        );
         let figure = CurvesFigure {
             title,
             y_desc: "episode return".into(),
             curves: &curves,
-            band: options.band,
             threshold: Some(options.threshold),
             boundaries: Vec::new(),
         };
@@ -189,14 +192,13 @@ fn curve_figures(
     } else {
         let (curves, starts) = analysis::curriculum_curves(&staged, &all_labels, &smoothing);
         let title = match options.window {
-            Some(w) => format!("{name}: curriculum, return smoothed over {} frames", plot::frames_text(w)),
-            None => format!("{name}: curriculum, each stage smoothed over 1/50 of its frames"),
+            Some(w) => format!("{name}: stages, band {}, smoothed over {} frames", options.band.describe(), plot::frames_text(w)),
+            None => format!("{name}: stages, band {}, each smoothed over 1/50 of its frames", options.band.describe()),
         };
         let figure = CurvesFigure {
             title,
             y_desc: "episode return".into(),
             curves: &curves,
-            band: options.band,
             threshold: None,
             boundaries: starts.iter().map(|&(x, s)| (x, format!(" stage {s}"))).collect(),
         };
@@ -295,8 +297,10 @@ fn eval_figures(options: &ReportOptions, evals: &Evals, out: &Path, report: &mut
                     report.notes.push(format!("{what}: empty trajectory: trajectory skipped"));
                     continue;
                 };
+                let levels = episode.trajectory.iter().map(|p| p.2).max().unwrap_or(level).saturating_sub(level) + 1;
+                let shown = if levels > 1 { format!(" · first of {levels} levels shown") } else { String::new() };
                 let figure = TrajectoryFigure {
-                    title: format!("{task} · {} · return {}", agent.agent, episode.ret),
+                    title: format!("{task} · {} · return {}{shown}", agent.agent, episode.ret),
                     map: &map,
                     path: episode.trajectory.iter().filter(|p| p.2 == level).map(|p| (p.0, p.1)).collect(),
                     targets: episode.targets.iter().filter(|t| t.level == level).map(|t| (t.x, t.y, t.found)).collect(),

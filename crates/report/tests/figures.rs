@@ -145,7 +145,7 @@ fn curriculum_eval_and_trajectory_figures() {
     }
     // 11×11 maze at 58 px per cell plus axes, colour bar and titles.
     let (w, h, _) = png_info(&out.path().join("trajectory_test1_impala-lm_0.png"));
-    assert_eq!((w, h), (58 * 11 + 186, 58 * 11 + 126));
+    assert_eq!((w, h), (58 * 11 + 190, 58 * 11 + 116));
 
     // Medians and means by a plain computation over the fixture files.
     let run_means = |file: &str| -> Vec<f64> {

@@ -6,7 +6,6 @@ use plotters::prelude::*;
 
 use super::{colour, font, frames_text, Categories, DrawResult, Figure};
 use crate::analysis::{LabelCurve, ThresholdRow};
-use crate::stats::Band;
 
 /// Contiguous runs of defined points, so gaps stay gaps.
 fn segments<T: Copy>(x: &[f64], values: &[Option<T>]) -> Vec<Vec<(f64, T)>> {
@@ -28,7 +27,6 @@ pub(crate) struct CurvesFigure<'a> {
     pub title: String,
     pub y_desc: String,
     pub curves: &'a [LabelCurve],
-    pub band: Band,
     pub threshold: Option<f64>,
     /// `(frames, text)` of dashed vertical lines (curriculum stage starts).
     pub boundaries: Vec<(f64, String)>,
@@ -59,7 +57,8 @@ impl Figure for CurvesFigure<'_> {
             .x_label_formatter(&|x| frames_text(*x))
             .label_style(font(15))
             .axis_desc_style(font(17))
-            .light_line_style(RGBColor(235, 235, 235))
+            .max_light_lines(0)
+            .bold_line_style(RGBColor(225, 225, 225))
             .draw()?;
         for (x, text) in &self.boundaries {
             let line = vec![(*x, 0.0), (*x, y_max)];
@@ -80,7 +79,7 @@ impl Figure for CurvesFigure<'_> {
                 outline.extend(segment.iter().rev().map(|(x, p)| (*x, p.lo)));
                 chart.draw_series(std::iter::once(Polygon::new(outline, c.mix(0.18).filled())))?;
             }
-            let name = format!("{} ({} seeds, band {})", curve.label, curve.seeds.len(), self.band.describe());
+            let name = format!("{} ({} seeds)", curve.label, curve.seeds.len());
             for (i, segment) in segments(&curve.x, &curve.mean).into_iter().enumerate() {
                 let line = LineSeries::new(segment.into_iter().map(|(x, p)| (x, p.mean)), c.stroke_width(2));
                 let drawn = chart.draw_series(line)?;
@@ -156,7 +155,8 @@ impl Figure for SeedsFigure<'_> {
                 .x_label_formatter(&|x| frames_text(*x))
                 .label_style(font(13))
                 .axis_desc_style(font(14))
-                .light_line_style(RGBColor(235, 235, 235))
+                .max_light_lines(0)
+            .bold_line_style(RGBColor(225, 225, 225))
                 .draw()?;
             for curve in self.curves {
                 let c = colour(curve.colour);
@@ -200,7 +200,7 @@ impl Figure for ThresholdFigure<'_> {
     {
         let n = self.rows.len();
         let reached = self.rows.iter().flat_map(|r| r.frames.into_iter().chain(r.seeds.iter().flatten().copied()));
-        let x_max = reached.fold(1.0, f64::max) * 1.3;
+        let x_max = reached.fold(1.0, f64::max) * 1.45;
         // Row i sits at y = n − 1 − i so the first label is on top.
         let y_of = |i: usize| (n - 1 - i) as f64;
         let label_width = self.rows.iter().map(|r| r.label.chars().count() as u32 * 9).max().unwrap_or(60);
@@ -225,13 +225,15 @@ impl Figure for ThresholdFigure<'_> {
             .y_label_formatter(&label_of)
             .label_style(font(15))
             .axis_desc_style(font(16))
-            .light_line_style(RGBColor(235, 235, 235))
+            .max_light_lines(0)
+            .bold_line_style(RGBColor(225, 225, 225))
             .draw()?;
         for (i, row) in self.rows.iter().enumerate() {
             let (y, c) = (y_of(i), colour(row.colour));
             let text = match (row.frames, row.saving) {
                 (Some(f), Some(s)) if row.label != self.reference => {
-                    format!("{}  ({:+.1} % vs {})", frames_text(f), -100.0 * s, self.reference)
+                    let (amount, word) = if s >= 0.0 { (s, "fewer") } else { (-s, "more") };
+                    format!("{}  ({:.1} % {word} than {})", frames_text(f), 100.0 * amount, self.reference)
                 }
                 (Some(f), _) => frames_text(f),
                 (None, _) => "not reached".to_string(),
@@ -240,7 +242,8 @@ impl Figure for ThresholdFigure<'_> {
             if end > 0.0 {
                 chart.draw_series(std::iter::once(Rectangle::new([(0.0, y - 0.3), (end, y + 0.3)], c.filled())))?;
             }
-            chart.draw_series(std::iter::once(Text::new(text, (end + x_max * 0.01, y + 0.12), font(15))))?;
+            let right = row.seeds.iter().flatten().copied().fold(end, f64::max);
+            chart.draw_series(std::iter::once(Text::new(text, (right + x_max * 0.015, y + 0.12), font(15))))?;
             let dots = row.seeds.iter().flatten().map(|&f| Circle::new((f, y), 4, BLACK.filled()));
             chart.draw_series(dots)?;
         }

@@ -3,6 +3,7 @@
 
 use plotters::coord::Shift;
 use plotters::prelude::*;
+use plotters::style::text_anchor::{HPos, Pos, VPos};
 
 use super::{colour, font, Categories, DrawResult, Figure};
 use crate::analysis::{MazeMap, TaskBoxes};
@@ -49,7 +50,8 @@ impl Figure for BoxesFigure<'_> {
                 .x_label_formatter(&label_of)
                 .label_style(font(14))
                 .axis_desc_style(font(15))
-                .light_line_style(RGBColor(235, 235, 235))
+                .max_light_lines(0)
+            .bold_line_style(RGBColor(225, 225, 225))
                 .draw()?;
             for (i, agent) in task.agents.iter().enumerate() {
                 let (x, c, s) = (i as f64, colour(agent.colour), &agent.stats);
@@ -95,35 +97,46 @@ impl TrajectoryFigure<'_> {
     }
 }
 
+/// Heights and widths around the map, in pixels.
+const TOP: u32 = 56;
+const BAR: u32 = 110;
+const MARGIN: u32 = 10;
+const X_AXIS: u32 = 40;
+const Y_AXIS: u32 = 60;
+
 impl Figure for TrajectoryFigure<'_> {
     fn size(&self) -> (u32, u32) {
         let cell = self.cell();
         let (w, h) = (cell * self.map.width() as u32, cell * self.map.height() as u32);
-        // Map plus its axes, the colour bar, the title and the legend line.
-        (w + 20 + 56 + 110, h + 20 + 36 + 70)
+        (w + 2 * MARGIN + Y_AXIS + BAR, TOP + h + 2 * MARGIN + X_AXIS)
     }
 
     fn draw<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> DrawResult
     where
         DB::ErrorType: 'static,
     {
-        let root = root.titled(&self.title, font(18))?;
         let (width, _) = root.dim_in_pixel();
-        let (left, right) = root.split_horizontally(width - 110);
-        let (cols, rows) = (self.map.width() as f64, self.map.height() as f64);
+        let (top, body) = root.split_vertically(TOP);
+        let (left, right) = body.split_horizontally(width - BAR);
         let found = self.targets.iter().filter(|t| t.2).count();
-        let legend = format!("▲ start   ● found ({found})   ○ missed ({})", self.targets.len() - found);
+        let legend = format!("▲ start   ■ end   ● found ({found})   ○ missed ({})", self.targets.len() - found);
+        let centre = |size| font(size).pos(Pos::new(HPos::Center, VPos::Top));
+        top.draw_text(&self.title, &centre(18), (width as i32 / 2, 6))?;
+        top.draw_text(&legend, &centre(14), (width as i32 / 2, 32))?;
+        let (cols, rows) = (self.map.width() as f64, self.map.height() as f64);
+        // The plot area is exactly the map's pixel size, so cells stay square.
         let mut chart = ChartBuilder::on(&left)
-            .caption(legend, font(14))
-            .margin(10)
-            .x_label_area_size(36)
-            .y_label_area_size(56)
+            .margin(MARGIN)
+            .x_label_area_size(X_AXIS)
+            .y_label_area_size(Y_AXIS)
             .build_cartesian_2d(0.0..100.0 * cols, 0.0..100.0 * rows)?;
         chart
             .configure_mesh()
             .disable_mesh()
             .x_desc("x (world units)")
             .y_desc("y (world units)")
+            .x_label_formatter(&|v| format!("{v:.0}"))
+            .y_label_formatter(&|v| format!("{v:.0}"))
             .label_style(font(12))
             .axis_desc_style(font(13))
             .draw()?;
@@ -142,13 +155,14 @@ impl Figure for TrajectoryFigure<'_> {
             let style = if found { red.filled() } else { red.stroke_width(2) };
             Circle::new((x, y), 7, style)
         }))?;
-        if let Some(&start) = self.path.first() {
+        if let (Some(&start), Some(&end)) = (self.path.first(), self.path.last()) {
+            chart.draw_series([EmptyElement::at(end) + Rectangle::new([(-5, -5), (5, 5)], BLACK.filled())])?;
             chart.draw_series([TriangleMarker::new(start, 10, BLACK.filled())])?;
         }
         // Colour bar: agent step on the y axis.
         let mut bar = ChartBuilder::on(&right)
-            .margin_top(40)
-            .margin_bottom(46)
+            .margin_top(MARGIN)
+            .margin_bottom(MARGIN + X_AXIS)
             .margin_left(6)
             .margin_right(30)
             .y_label_area_size(56)
@@ -157,6 +171,7 @@ impl Figure for TrajectoryFigure<'_> {
             .disable_mesh()
             .disable_x_axis()
             .y_desc("agent step")
+            .y_label_formatter(&|v| format!("{v:.0}"))
             .label_style(font(12))
             .axis_desc_style(font(13))
             .draw()?;

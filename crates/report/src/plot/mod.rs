@@ -127,7 +127,7 @@ impl Ranged for Categories {
     }
 }
 
-/// Frames as axis text: `0`, `500k`, `2.5M`, `1.2G`.
+/// Frames as axis text, three significant digits: `0`, `500k`, `2.5M`, `12.3M`, `1.2G`.
 pub(crate) fn frames_text(x: f64) -> String {
     let (value, unit) = match x.abs() {
         a if a >= 1e9 => (x / 1e9, "G"),
@@ -135,8 +135,13 @@ pub(crate) fn frames_text(x: f64) -> String {
         a if a >= 1e3 => (x / 1e3, "k"),
         _ => (x, ""),
     };
-    let text = format!("{value:.2}");
-    let text = text.trim_end_matches('0').trim_end_matches('.');
+    let decimals = match value.abs() {
+        a if a >= 99.95 => 0,
+        a if a >= 9.995 => 1,
+        _ => 2,
+    };
+    let text = format!("{value:.decimals$}");
+    let text = if text.contains('.') { text.trim_end_matches('0').trim_end_matches('.') } else { &text };
     format!("{text}{unit}")
 }
 
@@ -152,7 +157,10 @@ mod tests {
         assert_eq!(super::frames_text(0.0), "0");
         assert_eq!(super::frames_text(500_000.0), "500k");
         assert_eq!(super::frames_text(2_500_000.0), "2.5M");
-        assert_eq!(super::frames_text(12_340_000.0), "12.34M");
+        assert_eq!(super::frames_text(12_340_000.0), "12.3M");
+        assert_eq!(super::frames_text(199_950.0), "200k");
+        assert_eq!(super::frames_text(100.0), "100");
+        assert_eq!(super::frames_text(7_083_000.0), "7.08M");
         assert_eq!(super::frames_text(3e9), "3G");
     }
 }
