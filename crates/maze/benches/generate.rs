@@ -1,10 +1,18 @@
 //! Mazes per second for the two DeepMind Lab parameter sets (ENV_SPEC §1):
-//! `cargo bench -p maze --bench generate`.
+//! `cargo bench -p maze --bench generate`. Reports wall-clock rate and, on Linux,
+//! the rate per second of CPU time actually given to the thread (from
+//! `/proc/thread-self/schedstat`), which stays meaningful on a shared, loaded machine.
 
 use std::hint::black_box;
 use std::time::{Duration, Instant};
 
 use maze::{generate, MazeParams};
+
+/// Nanoseconds this thread has run on a CPU, if the kernel reports it.
+fn cpu_ns() -> Option<u64> {
+    let s = std::fs::read_to_string("/proc/thread-self/schedstat").ok()?;
+    s.split_whitespace().next()?.parse().ok()
+}
 
 fn bench(name: &str, base: MazeParams) {
     // Warm up, then run for at least 2 s on fresh seeds.
@@ -17,7 +25,7 @@ fn bench(name: &str, base: MazeParams) {
             .unwrap(),
         );
     }
-    let start = Instant::now();
+    let (start, cpu0) = (Instant::now(), cpu_ns());
     let mut n = 0u64;
     while start.elapsed() < Duration::from_secs(2) {
         for _ in 0..100 {
@@ -30,10 +38,20 @@ fn bench(name: &str, base: MazeParams) {
         }
     }
     let s = start.elapsed().as_secs_f64();
+    let cpu = match (cpu0, cpu_ns()) {
+        (Some(a), Some(b)) => {
+            let c = (b - a) as f64 * 1e-9;
+            format!(
+                "; per CPU second {:.0} mazes/s ({:.1} µs/maze)",
+                n as f64 / c,
+                1e6 * c / n as f64
+            )
+        }
+        _ => String::new(),
+    };
     println!(
-        "{name}: {n} mazes in {s:.2} s = {:.0} mazes/s ({:.1} µs/maze)",
-        n as f64 / s,
-        1e6 * s / n as f64
+        "{name}: {n} mazes in {s:.2} s = {:.0} mazes/s wall{cpu}",
+        n as f64 / s
     );
 }
 

@@ -10,6 +10,33 @@ const MATRIX_A: u64 = 0xB502_6F5A_A966_19E9;
 const UPPER_MASK: u64 = 0xFFFF_FFFF_8000_0000;
 const LOWER_MASK: u64 = 0x7FFF_FFFF;
 
+/// `SCALES[n] = ⌊(2^64 − 1)/n⌋` for the small ranges `U` sees most.
+const SCALES: [u64; 512] = {
+    let mut t = [0u64; 512];
+    let mut n = 1;
+    while n < 512 {
+        t[n] = u64::MAX / n as u64;
+        n += 1;
+    }
+    t
+};
+
+/// `⌊r / scale⌋` for `scale = ⌊(2^64 − 1)/n⌋` and `r < n·scale`. `r·n / 2^64` is
+/// below the true quotient by less than `(n+1)/scale ≤ 1` when `n < 2^31`, so one
+/// correction step makes it exact; larger `n` divide.
+#[inline]
+fn div_by_scale(r: u64, n: u64, scale: u64) -> u64 {
+    if n >= 1 << 31 {
+        return r / scale;
+    }
+    let q = ((u128::from(r) * u128::from(n)) >> 64) as u64;
+    if (q + 1) * scale <= r {
+        q + 1
+    } else {
+        q
+    }
+}
+
 /// `std::mt19937_64` (Matsumoto & Nishimura, 64-bit Mersenne Twister), standard constants.
 #[derive(Clone)]
 pub struct Mt19937_64 {
@@ -64,12 +91,18 @@ impl Mt19937_64 {
     pub fn uniform(&mut self, a: i64, b: i64) -> i64 {
         debug_assert!(a <= b);
         let n = (b - a) as u64 + 1;
-        let scale = u64::MAX / n;
+        // The maze draws from small ranges millions of times; a table and a
+        // multiply replace the two 64-bit divisions (≈ 40 cycles each) there.
+        let scale = if (n as usize) < SCALES.len() {
+            SCALES[n as usize]
+        } else {
+            u64::MAX / n
+        };
         let limit = n * scale;
         loop {
             let r = self.next_u64();
             if r < limit {
-                return a + (r / scale) as i64;
+                return a + div_by_scale(r, n, scale) as i64;
             }
         }
     }
@@ -165,6 +198,24 @@ mod tests {
             };
             assert_eq!(got, want);
             assert!((a..=b).contains(&got));
+        }
+    }
+
+    #[test]
+    fn fast_quotient_equals_division() {
+        let mut g = Mt19937_64::new(11);
+        for n in (1u64..2000).chain([65_535, 1 << 20, (1 << 31) - 1, 1 << 31, 1 << 40]) {
+            let scale = u64::MAX / n;
+            assert!(n as usize >= SCALES.len() || SCALES[n as usize] == scale);
+            let limit = n * scale;
+            // Random draws plus the edges of every quotient band near 0 and the limit.
+            let mut rs: Vec<u64> = (0..50).map(|_| g.next_u64() % limit).collect();
+            for k in [1, 2.min(n), n.max(2) - 1, n] {
+                rs.extend([k * scale - 1, (k * scale).min(limit - 1), limit - 1]);
+            }
+            for r in rs {
+                assert_eq!(div_by_scale(r, n, scale), r / scale, "n {n} r {r}");
+            }
         }
     }
 
