@@ -60,6 +60,9 @@ pub struct Checkpoint {
     pub meta: CheckpointMeta,
     /// Learner state.
     pub tensors: Vec<TensorRecord>,
+    /// Further metadata kept verbatim (the agent's own format tag and checksum, so the agent
+    /// can load the same file).
+    pub extra: std::collections::BTreeMap<String, String>,
 }
 
 fn crc_of(tensors: &[TensorRecord]) -> u32 {
@@ -76,7 +79,7 @@ fn crc_of(tensors: &[TensorRecord]) -> u32 {
 impl Checkpoint {
     /// Serializes to safetensors bytes.
     pub fn to_bytes(&self) -> Result<Vec<u8>, String> {
-        let mut info = HashMap::new();
+        let mut info: HashMap<String, String> = self.extra.clone().into_iter().collect();
         info.insert(
             META_KEY.to_string(),
             serde_json::to_string(&self.meta).map_err(|e| e.to_string())?,
@@ -129,7 +132,15 @@ impl Checkpoint {
         if crc_of(&tensors) != want {
             return Err("checksum mismatch (the tensor data is damaged)".into());
         }
-        Ok(Checkpoint { meta, tensors })
+        let extra = info
+            .into_iter()
+            .filter(|(k, _)| k != META_KEY && k != CRC_KEY)
+            .collect();
+        Ok(Checkpoint {
+            meta,
+            tensors,
+            extra,
+        })
     }
 
     /// Looks up a tensor by name.
@@ -284,6 +295,9 @@ mod tests {
                     data: 7i64.to_le_bytes().to_vec(),
                 },
             ],
+            extra: [("format".to_string(), "x/1".to_string())]
+                .into_iter()
+                .collect(),
         }
     }
 
@@ -295,6 +309,7 @@ mod tests {
         let path = cd.save(&c).unwrap();
         let back = CheckpointDir::load(&path).unwrap();
         assert_eq!(back.meta, c.meta);
+        assert_eq!(back.extra, c.extra);
         let mut a = back.tensors.clone();
         a.sort_by(|x, y| x.name.cmp(&y.name));
         assert_eq!(a, c.tensors);

@@ -169,6 +169,39 @@ impl Default for Threads {
     }
 }
 
+/// Network size preset.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum NetSize {
+    /// Appendix A of the thesis (2.1 M parameters).
+    Thesis,
+    /// A few thousand parameters: tests and quick pipeline checks only.
+    Tiny,
+}
+
+/// Network construction switches (performance levers of the agent crate).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct Net {
+    /// Layer widths; default `thesis`.
+    pub size: NetSize,
+    /// Channels-last memory layout of the conv stack; default true (same maths, faster with
+    /// oneDNN on CPU, see docs/PERFORMANCE.md).
+    pub channels_last: bool,
+    /// Encoder convolutions and linear layer in bfloat16; default false.
+    pub bf16: bool,
+}
+
+impl Default for Net {
+    fn default() -> Self {
+        Net {
+            size: NetSize::Thesis,
+            channels_last: true,
+            bf16: false,
+        }
+    }
+}
+
 /// One experiment: what learns on which task for how long, and where the results go.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
@@ -201,6 +234,8 @@ pub struct ExperimentConfig {
     pub hyper: Hyper,
     /// Thread counts.
     pub threads: Threads,
+    /// Network switches.
+    pub net: Net,
 }
 
 impl Default for ExperimentConfig {
@@ -220,6 +255,7 @@ impl Default for ExperimentConfig {
             out: PathBuf::from("runs/stage1"),
             hyper: Hyper::default(),
             threads: Threads::default(),
+            net: Net::default(),
         }
     }
 }
@@ -258,6 +294,9 @@ pub const FIELDS: &[(&str, &str)] = &[
     ("threads.learner", "1 ..= 256"),
     ("threads.actor_groups", "1 ..= actors"),
     ("threads.queue_capacity", "0 (= 2 x batch_size) ..= 100000"),
+    ("net.size", "thesis | tiny"),
+    ("net.channels_last", "true | false"),
+    ("net.bf16", "true | false"),
 ];
 
 impl ExperimentConfig {

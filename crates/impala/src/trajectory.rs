@@ -172,6 +172,11 @@ impl TrajectoryAssembler {
         self.next = 1;
     }
 
+    /// Whether the next [`push`](Self::push) completes a trajectory (then it needs the state).
+    pub fn completes_next(&self) -> bool {
+        self.next == self.unroll
+    }
+
     /// The "previous action" and observation the actor feeds the network for its next step:
     /// `(action[next−1], x_{next−1})`.
     pub fn last_action(&self) -> i64 {
