@@ -9,6 +9,13 @@ use maze::{generate, MazeParams};
 use std::hint::black_box;
 use std::time::Instant;
 
+/// CPU time this thread has run, in seconds (Linux `schedstat`): unlike wall time it
+/// does not count waiting while other processes hold the (shared, 2-core) machine.
+fn thread_cpu_seconds() -> Option<f64> {
+    let text = std::fs::read_to_string("/proc/thread-self/schedstat").ok()?;
+    Some(text.split_whitespace().next()?.parse::<f64>().ok()? * 1e-9)
+}
+
 fn main() {
     let params = MazeParams {
         max_variations: 5,
@@ -55,17 +62,25 @@ fn main() {
         for v in &views {
             r.render(&grid, &themes, v, &apples, &mut out); // warm-up
         }
-        let start = Instant::now();
+        let (start, cpu_start) = (Instant::now(), thread_cpu_seconds());
         for i in 0..frames {
             r.render(&grid, &themes, &views[i % views.len()], black_box(&apples), &mut out);
             black_box(&out);
         }
         let s = start.elapsed().as_secs_f64();
+        let cpu = thread_cpu_seconds().zip(cpu_start).map(|(b, a)| b - a);
         println!(
-            "render {w}x{h}: {frames} frames in {s:.3} s = {:.0} frames/s ({:.2} µs/frame), {} apples, 1 thread",
+            "render {w}x{h}: {frames} frames in {s:.3} s wall = {:.0} frames/s ({:.2} µs/frame), {} apples, 1 thread",
             frames as f64 / s,
             s / frames as f64 * 1e6,
             apples.len()
         );
+        if let Some(cpu) = cpu {
+            println!(
+                "render {w}x{h}: {cpu:.3} s thread CPU time = {:.0} frames/s ({:.2} µs/frame)",
+                frames as f64 / cpu,
+                cpu / frames as f64 * 1e6
+            );
+        }
     }
 }

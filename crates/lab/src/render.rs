@@ -2,13 +2,16 @@
 //! themes and the apples into the agent's RGB observation, fast enough to render
 //! tens of thousands of 96 × 72 frames per second on one core.
 //!
-//! Per frame: (1) the sky rows are copied from a precomputed gradient, (2) the floor
-//! (z = 1) is cast row by row with 16.16 fixed-point texture coordinates, (3) each
-//! column casts one exact ray against the 1-unit wall slabs ([`cast_ray`]'s caster)
-//! and draws its textured, shaded wall strip over sky and floor, recording its depth,
-//! (4) apples are drawn far-to-near as camera-facing alpha-masked sprites, depth-tested
-//! per column. Pinhole camera: 90° horizontal FOV, square pixels, so the focal length
-//! is f = W/2 pixels and fov_y = 2·atan(H/W) (73.74° at 96 × 72).
+//! Per frame: (1) each column casts one exact ray against the 1-unit wall slabs (the
+//! caster behind [`cast_ray`]) and records its wall strip: rows, texture column, mip,
+//! shade and depth; (2) one row-major pass composes every pixel from the sky gradient,
+//! the floor (z = 1, cast per row with 16.16 fixed-point coordinates) and the wall
+//! strips, 8 pixels at a time with AVX2 where the build has it, a scalar loop with the
+//! same integer arithmetic (and bytes) otherwise; (3) apples are drawn far-to-near as
+//! camera-facing alpha-masked sprites, depth-tested per column. Pinhole camera: 90°
+//! horizontal FOV and square pixels, so the focal length is f = W/2 pixels and
+//! fov_y = 2·atan(H/W) (73.74° at 96 × 72). Walls, 100 high, stand 1 unit inside
+//! their open cell, where DMLab's slabs are (ENV_SPEC §3).
 
 mod ray;
 
@@ -16,7 +19,7 @@ pub use ray::{cast_ray, WALL_THICKNESS};
 
 use crate::geometry::{Grid, Themes, CELL_SIZE, FLOOR_Z, WALL_HEIGHT};
 use crate::textures::{self, APPLE_SIZE, MIP_LEVELS, MIP_OFFSETS, OPAQUE, TEX_LOG2, TEX_SIZE, TEX_STRIDE};
-use ray::{trace, Facing};
+use ray::{sides_of, trace, Facing};
 
 /// The viewpoint: eye position and heading (ENV_SPEC §3 yaw convention).
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -52,8 +55,8 @@ const NEAR: f32 = 1.0;
 const FIXED: f32 = 65536.0 / CELL_SIZE;
 /// Texels per world unit on a face (one 64-texel tile spans 100 units, ENV_SPEC §4).
 const TEXELS_PER_UNIT: f32 = TEX_SIZE as f32 / CELL_SIZE;
-/// Cell-table entry flag of a solid cell; the low bits hold the floor texture index.
-const SOLID: u8 = 0x80;
+/// Pixels composed per SIMD step; the per-column arrays are padded to a multiple of it.
+const LANES: usize = 8;
 
 /// Brightness of a face by its orientation, /256: a fixed "sun" so that the four
 /// directions differ and walls read as a 3-D scene.
@@ -83,22 +86,26 @@ fn cell_light(cx: i64, cy: i64) -> u32 {
 /// channel overflows into its neighbour).
 #[inline(always)]
 fn shade(texel: u32, s: u32) -> u32 {
-    let rb = ((texel & 0x00FF_00FF) * s >> 8) & 0x00FF_00FF;
-    let g = ((texel & 0x0000_FF00) * s >> 8) & 0x0000_FF00;
+    let rb = ((texel & 0x00FF_00FF).wrapping_mul(s) >> 8) & 0x00FF_00FF;
+    let g = ((texel & 0x0000_FF00).wrapping_mul(s) >> 8) & 0x0000_FF00;
     rb | g
 }
 
-/// Per-level cell lookup table, rebuilt only when the grid or the themes change.
+/// Per-level cell tables, rebuilt only when the grid or the themes change.
 #[derive(Default)]
 struct CellTable {
-    /// The grid and themes the table was built from (compared each frame: a memcmp).
+    /// The grid and themes the tables were built from (compared each frame: a memcmp).
     source: Option<(Grid, Themes)>,
-    /// log2 of the table side S (a power of two > max(H, W), so that the ring of cells
-    /// just outside the map, −1 included after masking, is marked solid).
+    /// log2 of the table side S, a power of two > max(H, W): after masking a cell
+    /// coordinate to S − 1, the ring just outside the map (−1 included) is solid.
     shift: u32,
-    /// S·S entries, index (cy << shift) | cx, y-up cell coordinates: `SOLID` or the floor texture.
-    cells: Vec<u8>,
-    /// S·S wall texture indices (of open cells).
+    /// S·S entries, index (cy << shift) | cx (y-up cell coordinates): the `ray::EAST`…
+    /// bits of the cell, for the column caster.
+    sides: Vec<u8>,
+    /// S·S entries: start of the cell's floor texture in `TextureSet::floors`
+    /// (floor index · TEX_STRIDE; 0 for solid cells, whose floor is never seen).
+    floor_base: Vec<u32>,
+    /// S·S entries: wall texture index of an open cell.
     walls: Vec<u8>,
 }
 
@@ -111,20 +118,19 @@ impl CellTable {
         }
         let side = (grid.height.max(grid.width) + 1).next_power_of_two();
         self.shift = side.trailing_zeros();
-        self.cells.clear();
-        self.cells.resize(side * side, SOLID);
+        let h = grid.height as i64;
+        let solid = |cx: i64, cy: i64| !grid.is_open(h - 1 - cy, cx);
+        self.sides.clear();
+        self.floor_base.clear();
         self.walls.clear();
-        self.walls.resize(side * side, 0);
-        for row in 0..grid.height {
-            let cy = grid.height - 1 - row;
-            for col in 0..grid.width {
-                if grid.is_open(row as i64, col as i64) {
-                    let theme = themes.get(grid.theme(row as i64, col as i64));
-                    let i = (cy << self.shift) | col;
-                    self.cells[i] = theme.floor % textures::FLOOR_NAMES.len() as u8;
-                    self.walls[i] = theme.wall % textures::WALL_NAMES.len() as u8;
-                }
-            }
+        for i in 0..side * side {
+            let (cx, cy) = ((i % side) as i64, (i / side) as i64);
+            self.sides.push(sides_of(solid, cx, cy));
+            let theme = themes.get(grid.theme(h - 1 - cy, cx));
+            let open = !solid(cx, cy);
+            let floor = (theme.floor as usize % textures::FLOOR_NAMES.len()) * TEX_STRIDE;
+            self.floor_base.push(if open { floor as u32 } else { 0 });
+            self.walls.push(theme.wall % textures::WALL_NAMES.len() as u8);
         }
         self.source = Some((grid.clone(), themes.clone()));
     }
@@ -134,15 +140,67 @@ impl CellTable {
         let mask = (1i64 << self.shift) - 1;
         (((cy & mask) << self.shift) | (cx & mask)) as usize
     }
+}
 
-    #[inline(always)]
-    fn solid(&self, cx: i64, cy: i64) -> bool {
-        self.cells[self.index(cx, cy)] & SOLID != 0
+/// The wall strip of every column (structure of arrays, padded to a multiple of
+/// [`LANES`]; padding columns have an empty strip). Filled by the column pass, read
+/// by the row pass (which advances `v` row by row) and by the sprites (`depth`).
+#[derive(Default)]
+struct Columns {
+    /// First wall row.
+    r0: Vec<i32>,
+    /// One past the last wall row.
+    r1: Vec<i32>,
+    /// Texture row at the current row's centre, 16.16 fixed point (at the column's mip).
+    v: Vec<i32>,
+    /// Increment of `v` per screen row.
+    dv: Vec<i32>,
+    /// Start of the column's texels in `TextureSet::walls` (texture, mip and u).
+    base: Vec<i32>,
+    /// Mip side − 1.
+    vmask: Vec<i32>,
+    /// Light of the face, /256.
+    shade: Vec<i32>,
+    /// View-axis depth of the wall (∞ where no face was found).
+    depth: Vec<f32>,
+}
+
+impl Columns {
+    fn new(width: usize) -> Columns {
+        let n = width.div_ceil(LANES) * LANES;
+        Columns {
+            r0: vec![0; n],
+            r1: vec![0; n],
+            v: vec![0; n],
+            dv: vec![0; n],
+            base: vec![0; n],
+            vmask: vec![0; n],
+            shade: vec![0; n],
+            depth: vec![f32::INFINITY; n],
+        }
     }
 }
 
+/// The floor under one screen row: 16.16 cell coordinates of column 0 and their
+/// step per column, and the mip level's texel addressing.
+#[derive(Clone, Copy)]
+struct FloorRow {
+    fx: i32,
+    fy: i32,
+    dfx: i32,
+    dfy: i32,
+    /// Mip offset inside a texture.
+    off: i32,
+    /// Right shift from 16.16 cell units to texels of the mip.
+    ushift: i32,
+    /// Mip side − 1.
+    umask: i32,
+    /// log2 of the mip side (row stride shift).
+    vshift: i32,
+}
+
 /// Renders first-person RGB frames of one fixed size. Owns every scratch buffer, so
-/// [`Renderer::render`] allocates nothing (the cell table is rebuilt, reusing its
+/// [`Renderer::render`] allocates nothing (the cell tables are rebuilt, reusing their
 /// memory, only when a new level arrives; the sprite order grows only past its
 /// largest sprite count so far).
 pub struct Renderer {
@@ -154,12 +212,11 @@ pub struct Renderer {
     col_slope: Vec<f32>,
     /// Rows whose centre is at or above the horizon H/2: sky (or wall).
     sky_rows: usize,
-    /// The sky for rows 0..sky_rows, row-major RGB (a vertical gradient, no pitch).
-    sky: Vec<u8>,
+    /// Sky colour of each of those rows (a vertical gradient; there is no pitch).
+    sky: Vec<u32>,
     /// Per floor row r ≥ sky_rows: f / (r + ½ − H/2), so that distance = (eye − 1) · this.
     row_scale: Vec<f32>,
-    /// Per column: view-axis depth of the wall, written by the wall pass, read by sprites.
-    depth: Vec<f32>,
+    columns: Columns,
     cells: CellTable,
     /// Sprite (depth, index) pairs sorted far-to-near.
     order: Vec<(f32, u32)>,
@@ -173,18 +230,15 @@ impl Renderer {
         let half_h = height as f32 / 2.0;
         let col_slope = (0..width).map(|c| (c as f32 + 0.5 - half_w) / focal).collect();
         let sky_rows = height.div_ceil(2);
-        let mut sky = Vec::with_capacity(sky_rows * width * 3);
-        for r in 0..sky_rows {
-            // Elevation of the row's centre; the up face of the skybox starts at 45°.
-            let elevation = ((half_h - r as f32 - 0.5) / focal).atan().to_degrees();
-            let a = (elevation / 45.0).clamp(0.0, 1.0) * 0.6;
-            let c = |k: usize| {
-                (textures::SKY_SIDE_RGB[k] * (1.0 - a) + textures::SKY_UP_RGB[k] * a).round() as u8
-            };
-            for _ in 0..width {
-                sky.extend_from_slice(&[c(0), c(1), c(2)]);
-            }
-        }
+        let sky = (0..sky_rows)
+            .map(|r| {
+                // Elevation of the row's centre; the skybox's up face starts at 45°.
+                let elevation = ((half_h - r as f32 - 0.5) / focal).atan().to_degrees();
+                let a = (elevation / 45.0).clamp(0.0, 1.0) * 0.6;
+                let c = |k: usize| (textures::SKY_SIDE_RGB[k] * (1.0 - a) + textures::SKY_UP_RGB[k] * a).round() as u8;
+                textures::pack(c(0), c(1), c(2))
+            })
+            .collect();
         let row_scale = (sky_rows..height).map(|r| focal / (r as f32 + 0.5 - half_h)).collect();
         Renderer {
             width,
@@ -194,7 +248,7 @@ impl Renderer {
             sky_rows,
             sky,
             row_scale,
-            depth: vec![0.0; width],
+            columns: Columns::new(width),
             cells: CellTable::default(),
             order: Vec::with_capacity(64),
         }
@@ -215,6 +269,19 @@ impl Renderer {
     /// # Panics
     /// If `out.len() != width · height · 3` (a caller bug, not a data error).
     pub fn render(&mut self, grid: &Grid, themes: &Themes, camera: &Camera, sprites: &[Sprite], out: &mut [u8]) {
+        self.render_with(grid, themes, camera, sprites, out, true);
+    }
+
+    /// [`Renderer::render`], optionally forcing the scalar row pass (to test it against SIMD).
+    fn render_with(
+        &mut self,
+        grid: &Grid,
+        themes: &Themes,
+        camera: &Camera,
+        sprites: &[Sprite],
+        out: &mut [u8],
+        simd: bool,
+    ) {
         let (w, h) = (self.width, self.height);
         assert_eq!(
             out.len(),
@@ -227,96 +294,45 @@ impl Renderer {
             return;
         }
         self.cells.update(grid, themes);
-        out[..self.sky.len()].copy_from_slice(&self.sky);
         let (sin, cos) = camera.yaw_deg.to_radians().sin_cos();
         let view = View { fwd: (cos, sin), right: (sin, -cos), camera: *camera };
-        self.floor(&view, out);
-        self.walls(&view, out);
+        self.cast_columns(&view);
+        self.compose(&view, out, simd);
         self.sprites(&view, sprites, out);
     }
 
-    /// Floor casting, one row at a time (overdrawn by walls where they are nearer).
-    fn floor(&self, view: &View, out: &mut [u8]) {
-        let (w, f) = (self.width, self.focal);
-        let eye = (view.camera.z - FLOOR_Z).max(1e-3);
-        let tex = &textures::textures().floors;
-        let table = &self.cells.cells;
-        let (shift, mask) = (self.cells.shift, (1i32 << self.cells.shift) - 1);
-        let s0 = self.col_slope[0];
-        for (i, &scale) in self.row_scale.iter().enumerate() {
-            let r = self.sky_rows + i;
-            let dist = eye * scale; // view-axis distance of the row's floor points
-            // World point under column c: camera + dist·(fwd + slope_c·right), linear in c.
-            let x0 = view.camera.x + dist * (view.fwd.0 + s0 * view.right.0);
-            let y0 = view.camera.y + dist * (view.fwd.1 + s0 * view.right.1);
-            let (dx, dy) = (dist / f * view.right.0, dist / f * view.right.1);
-            // Mip level from the texel footprint: across (dist/f) and along (dist²/(f·eye)).
-            let across = dist / f * TEXELS_PER_UNIT;
-            let along = dist * dist / (f * eye) * TEXELS_PER_UNIT;
-            let level = mip_level(0.5 * (across * along).log2());
-            let ushift = 16 - TEX_LOG2 + level as u32;
-            let umask = (TEX_SIZE as i32 >> level) - 1;
-            let vshift = TEX_LOG2 - level as u32;
-            let off = MIP_OFFSETS[level];
-            let (mut fx, mut fy) = ((x0 * FIXED) as i32, (y0 * FIXED) as i32);
-            let (dfx, dfy) = ((dx * FIXED) as i32, (dy * FIXED) as i32);
-            let row = &mut out[r * w * 3..(r + 1) * w * 3];
-            let texel_at = |fx: i32, fy: i32| -> u32 {
-                let cell = (((fy >> 16) & mask) << shift | ((fx >> 16) & mask)) as usize;
-                // SAFETY: cell < S·S = table.len() (both coordinates masked to S − 1).
-                let id = (unsafe { *table.get_unchecked(cell) } & !SOLID) as usize;
-                let t = id * TEX_STRIDE + off + ((((fy >> ushift) & umask) << vshift) | ((fx >> ushift) & umask)) as usize;
-                debug_assert!(id < textures::FLOOR_NAMES.len() && t < tex.len());
-                // SAFETY: id < 20 (the table holds floor indices taken modulo 20, or SOLID
-                // with index 0) and the texel offset lies inside mip `level` of that texture.
-                unsafe { *tex.get_unchecked(t) }
-            };
-            let ptr = row.as_mut_ptr();
-            for c in 0..w - 1 {
-                let px = texel_at(fx, fy);
-                // SAFETY: c ≤ w − 2, so bytes 3c..3c+4 lie inside the row; the fourth byte is
-                // the next pixel's red, rewritten in the next iteration.
-                unsafe { (ptr.add(3 * c) as *mut u32).write_unaligned(px.to_le()) };
-                fx = fx.wrapping_add(dfx);
-                fy = fy.wrapping_add(dfy);
-            }
-            row[3 * (w - 1)..].copy_from_slice(&textures::unpack(texel_at(fx, fy)));
-        }
-    }
-
-    /// One ray per column: wall strip over sky and floor, depth recorded for sprites.
-    fn walls(&mut self, view: &View, out: &mut [u8]) {
-        let (w, h, f) = (self.width, self.height, self.focal);
+    /// One ray per column: the wall strip's rows, texture column, mip and light.
+    fn cast_columns(&mut self, view: &View) {
+        let (h, f) = (self.height, self.focal);
         let half_h = h as f32 / 2.0;
         let eye = view.camera.z;
-        let tex = &textures::textures().walls;
         let cells = &self.cells;
+        let cols = &mut self.columns;
         let steps = 2 * (1usize << cells.shift) + 4;
         let origin = (view.camera.x, view.camera.y);
-        for c in 0..w {
-            let s = self.col_slope[c];
+        for (c, &s) in self.col_slope.iter().enumerate() {
             let ray = (view.fwd.0 + s * view.right.0, view.fwd.1 + s * view.right.1);
-            // The caster always finds a face: the map is enclosed by solid cells (the table
-            // marks the ring outside it solid); None only for non-finite cameras.
-            let hit = trace(|x, y| cells.solid(x, y), origin, ray, f32::INFINITY, steps);
-            let Some(hit) = hit else {
-                self.depth[c] = f32::INFINITY;
+            // SAFETY: `index` masks both coordinates to S − 1, so it is < S·S = sides.len().
+            let sides = |x, y| unsafe { *cells.sides.get_unchecked(cells.index(x, y)) };
+            // The map is enclosed by solid cells (the ring outside it included), so a face
+            // is always found; None only for non-finite cameras.
+            let Some(hit) = trace(sides, origin, ray, f32::INFINITY, steps) else {
+                cols.depth[c] = f32::INFINITY;
+                (cols.r0[c], cols.r1[c]) = (0, 0);
                 continue;
             };
             // The ray's forward component is 1, so t is the view-axis depth.
             let t = hit.t.max(1e-3);
-            self.depth[c] = t;
+            cols.depth[c] = t;
             let inv = f / t;
             let y_top = half_h - (WALL_HEIGHT - eye) * inv;
             let y_bot = half_h + (eye - FLOOR_Z) * inv;
-            let r0 = ((y_top - 0.5).ceil().max(0.0) as usize).min(h);
-            let r1 = ((y_bot - 0.5).ceil().max(0.0) as usize).min(h);
-            if r0 >= r1 {
-                continue;
-            }
+            // Rows whose centre r + ½ lies in [y_top, y_bot).
+            cols.r0[c] = ((y_top - 0.5).ceil().max(0.0) as usize).min(h) as i32;
+            cols.r1[c] = ((y_bot - 0.5).ceil().max(0.0) as usize).min(h) as i32;
             // Texture rows per screen row, and the mip level that matches it.
             let dv = t / f * TEXELS_PER_UNIT;
-            let level = mip_level(dv.log2());
+            let level = mip_level(dv);
             let size = TEX_SIZE >> level;
             let frac = (hit.along / CELL_SIZE).rem_euclid(1.0);
             // Left-to-right on screen = increasing u on every face.
@@ -326,27 +342,194 @@ impl Renderer {
             };
             let u = ((frac * size as f32) as usize).min(size - 1);
             let wall = cells.walls[cells.index(hit.cell.0, hit.cell.1)] as usize;
-            let column = &tex[wall * TEX_STRIDE + MIP_OFFSETS[level] + u * size..][..size];
-            let light = facing_shade(hit.facing) * cell_light(hit.cell.0, hit.cell.1) >> 8;
-            // v (texels from the top of the 100-high face) at row r0's centre, 16.16 fixed point.
-            let v0 = (WALL_HEIGHT - eye + (r0 as f32 + 0.5 - half_h) / inv) * TEXELS_PER_UNIT;
+            cols.base[c] = (wall * TEX_STRIDE + MIP_OFFSETS[level] + u * size) as i32;
+            cols.vmask[c] = size as i32 - 1;
+            cols.shade[c] = (facing_shade(hit.facing) * cell_light(hit.cell.0, hit.cell.1) >> 8) as i32;
+            // v (texels down from the top of the 100-high face) at row 0's centre, 16.16.
+            let v0 = (WALL_HEIGHT - eye + (0.5 - half_h) / inv) * TEXELS_PER_UNIT;
             let scale = 65536.0 / (1u32 << level) as f32;
-            let (mut v, step) = ((v0 * scale) as i32, (dv * scale) as i32);
-            let vmask = size as i32 - 1;
-            let base = out.as_mut_ptr();
-            for r in r0..r1 {
-                // SAFETY: index masked to size − 1 < column.len().
-                let px = shade(unsafe { *column.get_unchecked(((v >> 16) & vmask) as usize) }, light);
-                // SAFETY: r < h and c < w, so the 3 bytes of pixel (r, c) lie inside `out`.
-                unsafe {
-                    let p = base.add((r * w + c) * 3);
-                    p.write(px as u8);
-                    p.add(1).write((px >> 8) as u8);
-                    p.add(2).write((px >> 16) as u8);
-                }
-                v = v.wrapping_add(step);
+            cols.v[c] = (v0 * scale) as i32;
+            cols.dv[c] = (dv * scale) as i32;
+        }
+    }
+
+    /// The floor under row r (r ≥ sky_rows).
+    fn floor_row(&self, view: &View, r: usize) -> FloorRow {
+        let f = self.focal;
+        let eye = (view.camera.z - FLOOR_Z).max(1e-3);
+        let dist = eye * self.row_scale[r - self.sky_rows]; // view-axis distance of the row's floor
+        // World point under column c: camera + dist·(fwd + slope_c·right), linear in c.
+        let s0 = self.col_slope[0];
+        let x0 = view.camera.x + dist * (view.fwd.0 + s0 * view.right.0);
+        let y0 = view.camera.y + dist * (view.fwd.1 + s0 * view.right.1);
+        let (dx, dy) = (dist / f * view.right.0, dist / f * view.right.1);
+        // Mip level from the texel footprint: across (dist/f) and along (dist²/(f·eye)).
+        let across = dist / f * TEXELS_PER_UNIT;
+        let along = dist * dist / (f * eye) * TEXELS_PER_UNIT;
+        let level = mip_level((across * along).sqrt());
+        FloorRow {
+            fx: (x0 * FIXED) as i32,
+            fy: (y0 * FIXED) as i32,
+            dfx: (dx * FIXED) as i32,
+            dfy: (dy * FIXED) as i32,
+            off: MIP_OFFSETS[level] as i32,
+            ushift: 16 - TEX_LOG2 as i32 + level as i32,
+            umask: (TEX_SIZE as i32 >> level) - 1,
+            vshift: TEX_LOG2 as i32 - level as i32,
+        }
+    }
+
+    /// The row pass: every pixel from sky or floor, overlaid by the wall strips.
+    fn compose(&mut self, view: &View, out: &mut [u8], simd: bool) {
+        #[cfg(all(target_arch = "x86_64", target_feature = "avx2"))]
+        if simd {
+            // SAFETY: the build targets AVX2 (cfg above).
+            return unsafe { self.compose_avx2(view, out) };
+        }
+        let _ = simd;
+        self.compose_scalar(view, out);
+    }
+
+    /// Scalar row pass; the reference for [`Renderer::compose_avx2`] (same integer ops).
+    fn compose_scalar(&mut self, view: &View, out: &mut [u8]) {
+        let w = self.width;
+        let tex = textures::textures();
+        // Moved out (no allocation) so that `floor_row` may borrow `self`; put back below.
+        let mut columns = std::mem::take(&mut self.columns);
+        let cols = &mut columns;
+        let (shift, cmask) = (self.cells.shift as i32, (1i32 << self.cells.shift) - 1);
+        for r in 0..self.height {
+            let floor = (r >= self.sky_rows).then(|| self.floor_row(view, r));
+            let ri = r as i32;
+            for c in 0..w {
+                let px = if cols.r0[c] <= ri && ri < cols.r1[c] {
+                    let t = cols.base[c] + ((cols.v[c] >> 16) & cols.vmask[c]);
+                    shade(tex.walls[t as usize], cols.shade[c] as u32)
+                } else if let Some(fr) = &floor {
+                    let fx = fr.fx.wrapping_add((c as i32).wrapping_mul(fr.dfx));
+                    let fy = fr.fy.wrapping_add((c as i32).wrapping_mul(fr.dfy));
+                    let cell = (((fy >> 16) & cmask) << shift) | ((fx >> 16) & cmask);
+                    let u = (fx >> fr.ushift) & fr.umask;
+                    let v = (fy >> fr.ushift) & fr.umask;
+                    let t = self.cells.floor_base[cell as usize] as i32 + fr.off + ((v << fr.vshift) | u);
+                    tex.floors[t as usize]
+                } else {
+                    self.sky[r]
+                };
+                out[(r * w + c) * 3..][..3].copy_from_slice(&textures::unpack(px));
+                cols.v[c] = cols.v[c].wrapping_add(cols.dv[c]);
             }
         }
+        self.columns = columns;
+    }
+
+    /// AVX2 row pass: 8 pixels per step, masked gathers for wall and floor texels.
+    #[cfg(all(target_arch = "x86_64", target_feature = "avx2"))]
+    #[target_feature(enable = "avx2")]
+    unsafe fn compose_avx2(&mut self, view: &View, out: &mut [u8]) {
+        use std::arch::x86_64::*;
+        let w = self.width;
+        let tex = textures::textures();
+        let (walls, floors) = (tex.walls.as_ptr() as *const i32, tex.floors.as_ptr() as *const i32);
+        let floor_base = self.cells.floor_base.as_ptr() as *const i32;
+        // Moved out (no allocation) so that `floor_row` may borrow `self`; put back below.
+        let mut columns = std::mem::take(&mut self.columns);
+        let cols = &mut columns;
+        let shift = _mm_cvtsi32_si128(self.cells.shift as i32);
+        let cmask = _mm256_set1_epi32((1i32 << self.cells.shift) - 1);
+        let lane = _mm256_setr_epi32(0, 1, 2, 3, 4, 5, 6, 7);
+        let rb_mask = _mm256_set1_epi32(0x00FF_00FF);
+        let g_mask = _mm256_set1_epi32(0x0000_FF00);
+        // Per 128-bit lane: bytes R,G,B of its 4 pixels first, then 4 spare bytes; the
+        // permute then joins the two lanes' 12 bytes into 24 contiguous ones.
+        let pack3 = _mm256_setr_epi8(
+            0, 1, 2, 4, 5, 6, 8, 9, 10, 12, 13, 14, -1, -1, -1, -1, 0, 1, 2, 4, 5, 6, 8, 9, 10, 12, 13, 14, -1, -1, -1, -1,
+        );
+        let join = _mm256_setr_epi32(0, 1, 2, 4, 5, 6, 3, 7);
+        let sixteen = _mm_cvtsi32_si128(16);
+        for r in 0..self.height {
+            let floor = (r >= self.sky_rows).then(|| self.floor_row(view, r));
+            let rv = _mm256_set1_epi32(r as i32);
+            let sky = _mm256_set1_epi32(self.sky[r.min(self.sky_rows.saturating_sub(1))] as i32);
+            let (mut fx, mut fy, dfx8, dfy8, fmisc) = match &floor {
+                Some(fr) => (
+                    _mm256_add_epi32(_mm256_set1_epi32(fr.fx), _mm256_mullo_epi32(lane, _mm256_set1_epi32(fr.dfx))),
+                    _mm256_add_epi32(_mm256_set1_epi32(fr.fy), _mm256_mullo_epi32(lane, _mm256_set1_epi32(fr.dfy))),
+                    _mm256_set1_epi32(fr.dfx.wrapping_mul(LANES as i32)),
+                    _mm256_set1_epi32(fr.dfy.wrapping_mul(LANES as i32)),
+                    Some((
+                        _mm_cvtsi32_si128(fr.ushift),
+                        _mm256_set1_epi32(fr.umask),
+                        _mm_cvtsi32_si128(fr.vshift),
+                        _mm256_set1_epi32(fr.off),
+                    )),
+                ),
+                None => {
+                    let z = _mm256_setzero_si256();
+                    (z, z, z, z, None)
+                }
+            };
+            let row = out.as_mut_ptr().add(r * w * 3);
+            for c in (0..w).step_by(LANES) {
+                // SAFETY (all loads below): the column arrays hold w rounded up to 8 entries.
+                let ld = |v: &Vec<i32>| _mm256_loadu_si256(v.as_ptr().add(c) as *const __m256i);
+                let (r0, r1) = (ld(&cols.r0), ld(&cols.r1));
+                let v = ld(&cols.v);
+                // Wall iff r0 ≤ r < r1.
+                let wall = _mm256_andnot_si256(_mm256_cmpgt_epi32(r0, rv), _mm256_cmpgt_epi32(r1, rv));
+                let wall_bits = _mm256_movemask_ps(_mm256_castsi256_ps(wall));
+                let mut px = sky;
+                if let Some((ushift, umask, vshift, off)) = fmisc {
+                    if wall_bits != 0xFF {
+                        let cell = _mm256_or_si256(
+                            _mm256_sll_epi32(_mm256_and_si256(_mm256_srl_epi32(fy, sixteen), cmask), shift),
+                            _mm256_and_si256(_mm256_srl_epi32(fx, sixteen), cmask),
+                        );
+                        // The cell coordinates are monotone in c: if the first and last lane
+                        // share a cell, all do, and one scalar load replaces the gather.
+                        let first = _mm256_cvtsi256_si32(cell);
+                        let base = if first == _mm256_extract_epi32::<7>(cell) {
+                            // SAFETY: cell < S·S = floor_base.len() (both coordinates masked).
+                            _mm256_set1_epi32(*floor_base.add(first as usize))
+                        } else {
+                            // SAFETY: as above, for every lane.
+                            _mm256_i32gather_epi32::<4>(floor_base, cell)
+                        };
+                        let u = _mm256_and_si256(_mm256_srl_epi32(fx, ushift), umask);
+                        let tv = _mm256_and_si256(_mm256_srl_epi32(fy, ushift), umask);
+                        let t = _mm256_add_epi32(_mm256_add_epi32(base, off), _mm256_or_si256(_mm256_sll_epi32(tv, vshift), u));
+                        // SAFETY: base is a floor texture's start and the offset lies inside its mip.
+                        px = _mm256_i32gather_epi32::<4>(floors, t);
+                    }
+                    fx = _mm256_add_epi32(fx, dfx8);
+                    fy = _mm256_add_epi32(fy, dfy8);
+                }
+                if wall_bits != 0 {
+                    let t = _mm256_add_epi32(ld(&cols.base), _mm256_and_si256(_mm256_srai_epi32::<16>(v), ld(&cols.vmask)));
+                    // SAFETY: for wall lanes, base + (v & vmask) lies inside the column's mip;
+                    // other lanes are not loaded (mask).
+                    let texel = _mm256_mask_i32gather_epi32::<4>(px, walls, t, wall);
+                    let s = ld(&cols.shade);
+                    let rb = _mm256_and_si256(_mm256_srli_epi32::<8>(_mm256_mullo_epi32(_mm256_and_si256(texel, rb_mask), s)), rb_mask);
+                    let g = _mm256_and_si256(_mm256_srli_epi32::<8>(_mm256_mullo_epi32(_mm256_and_si256(texel, g_mask), s)), g_mask);
+                    px = _mm256_blendv_epi8(px, _mm256_or_si256(rb, g), wall);
+                }
+                _mm256_storeu_si256(cols.v.as_mut_ptr().add(c) as *mut __m256i, _mm256_add_epi32(v, ld(&cols.dv)));
+                let bytes = _mm256_permutevar8x32_epi32(_mm256_shuffle_epi8(px, pack3), join);
+                let dst = row.add(3 * c);
+                if c + LANES <= w {
+                    // SAFETY: pixels c..c+8 of row r: 24 bytes inside `out`.
+                    _mm_storeu_si128(dst as *mut __m128i, _mm256_castsi256_si128(bytes));
+                    _mm_storel_epi64(dst.add(16) as *mut __m128i, _mm256_extracti128_si256::<1>(bytes));
+                } else {
+                    let mut tmp = [0u8; 32];
+                    _mm256_storeu_si256(tmp.as_mut_ptr() as *mut __m256i, bytes);
+                    // SAFETY: the row's last w − c pixels.
+                    std::ptr::copy_nonoverlapping(tmp.as_ptr(), dst, 3 * (w - c));
+                }
+            }
+        }
+        self.columns = columns;
     }
 
     /// Apples as camera-facing billboards, far to near, hidden behind nearer walls.
@@ -378,7 +561,7 @@ impl Renderer {
             let r1 = ((y1 - 0.5).ceil().max(0.0) as usize).min(h);
             let (du, dv) = (n as f32 / (x1 - x0), n as f32 / (y1 - y0));
             for c in c0..c1 {
-                if depth >= self.depth[c] {
+                if depth >= self.columns.depth[c] {
                     continue;
                 }
                 let u = (((c as f32 + 0.5 - x0) * du) as usize).min(n - 1);
@@ -404,10 +587,15 @@ struct View {
     camera: Camera,
 }
 
-/// Mip level for a footprint of 2^`log2_texels` texels per pixel (NaN → 0).
+/// Mip level for a footprint of `texels` texels per pixel: round(log2(texels)) clamped
+/// to the chain, i.e. the binary exponent of texels·√2 (no libm call; NaN → 0).
 #[inline]
-fn mip_level(log2_texels: f32) -> usize {
-    ((log2_texels + 0.5).max(0.0) as usize).min(MIP_LEVELS - 1)
+fn mip_level(texels: f32) -> usize {
+    if !(texels > 1.0) {
+        return 0;
+    }
+    let exponent = ((texels * std::f32::consts::SQRT_2).to_bits() >> 23) as i32 - 127;
+    exponent.clamp(0, MIP_LEVELS as i32 - 1) as usize
 }
 
 #[cfg(test)]
@@ -574,6 +762,36 @@ mod tests {
         r.render(&grid, &Themes::all_default(), &Camera { yaw_deg: 200.0, ..cam }, &[], &mut b);
         r.render(&grid, &Themes::all_default(), &cam, &sprites, &mut b);
         assert!(a == b, "re-rendering the same view changed the bytes");
+    }
+
+    #[test]
+    fn simd_and_scalar_row_passes_give_identical_bytes() {
+        let grid = open_room();
+        let mut themes = Themes::all_default();
+        themes.0[0] = Theme { floor: 5, wall: 9 };
+        let sprites = [Sprite { x: 420.0, y: 380.0, z: 1.0, width: 25.0, height: 30.0 }];
+        for (w, h) in [(96, 72), (17, 13), (384, 288), (9, 7)] {
+            let mut r = Renderer::new(w, h);
+            let (mut a, mut b) = (vec![0u8; w * h * 3], vec![1u8; w * h * 3]);
+            for i in 0..12 {
+                let cam = Camera { x: 130.0 + 53.0 * i as f32, y: 170.0 + 41.0 * i as f32, z: EYE, yaw_deg: 31.0 * i as f32 };
+                r.render_with(&grid, &themes, &cam, &sprites, &mut a, true);
+                r.render_with(&grid, &themes, &cam, &sprites, &mut b, false);
+                assert!(a == b, "{w}×{h} view {i}: SIMD and scalar differ");
+            }
+        }
+    }
+
+    #[test]
+    fn mip_level_rounds_log2() {
+        for (texels, level) in [(0.1, 0), (1.0, 0), (1.41, 0), (1.42, 1), (2.0, 1), (2.8, 1), (2.9, 2), (40.0, 5), (1e9, 6)] {
+            assert_eq!(mip_level(texels), level, "{texels}");
+            let reference = (texels.log2() + 0.5).floor().clamp(0.0, (MIP_LEVELS - 1) as f32) as usize;
+            assert_eq!(level, reference, "{texels}");
+        }
+        assert_eq!(mip_level(f32::NAN), 0);
+        assert_eq!(mip_level(-3.0), 0);
+        assert_eq!(mip_level(f32::INFINITY), MIP_LEVELS - 1);
     }
 
     #[test]

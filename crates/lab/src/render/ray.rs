@@ -34,15 +34,37 @@ pub(crate) struct Hit {
     pub along: f32,
 }
 
+/// `sides` bit: the east (+x) neighbour is solid, so the cell has a slab on that side.
+pub(crate) const EAST: u8 = 1;
+/// `sides` bit: west (−x) neighbour solid.
+pub(crate) const WEST: u8 = 2;
+/// `sides` bit: north (+y) neighbour solid.
+pub(crate) const NORTH: u8 = 4;
+/// `sides` bit: south (−y) neighbour solid.
+pub(crate) const SOUTH: u8 = 8;
+/// `sides` bit: the cell itself is solid.
+pub(crate) const SOLID_CELL: u8 = 16;
+
+/// The `sides` bits of cell (cx, cy) (y-up cell coordinates) from a solidity test.
+pub(crate) fn sides_of(solid: impl Fn(i64, i64) -> bool, cx: i64, cy: i64) -> u8 {
+    let bit = |b: bool, v: u8| if b { v } else { 0 };
+    bit(solid(cx + 1, cy), EAST)
+        | bit(solid(cx - 1, cy), WEST)
+        | bit(solid(cx, cy + 1), NORTH)
+        | bit(solid(cx, cy - 1), SOUTH)
+        | bit(solid(cx, cy), SOLID_CELL)
+}
+
 /// Walks the cells along origin + t·(rx, ry) (Amanatides–Woo DDA) and returns the
-/// first slab face with t ≤ `max_t`, or None. `solid(cx, cy)` tells solid cells in
-/// y-up cell coordinates. Inside each open cell, the slab towards a solid x (y)
-/// neighbour starts `WALL_THICKNESS / |rx|` before the cell boundary; a ray that
-/// enters a cell already inside that slab (through the other axis) hits the slab's
-/// 1-unit end face at the entry point; so does one that enters inside the slab of
-/// the side it moves away from. Exact for the slab geometry of ENV_SPEC §3.
+/// first slab face with t ≤ `max_t`, or None. `sides(cx, cy)` gives a cell's
+/// [`EAST`]… bits in y-up cell coordinates. Inside each open cell, the slab towards a
+/// solid x (y) neighbour starts `WALL_THICKNESS / |rx|` before the cell boundary; a
+/// ray that enters a cell already inside that slab (through the other axis) hits the
+/// slab's 1-unit end face at the entry point; so does one that enters inside the slab
+/// of the side it moves away from. Exact for the slab geometry of ENV_SPEC §3.
+#[inline(always)]
 pub(crate) fn trace(
-    solid: impl Fn(i64, i64) -> bool,
+    sides: impl Fn(i64, i64) -> u8,
     (ox, oy): (f32, f32),
     (rx, ry): (f32, f32),
     max_t: f32,
@@ -72,9 +94,8 @@ pub(crate) fn trace(
     // Faces met head-on when moving along x / y, and the end faces met when entering across y / x.
     let x_face = if sx > 0 { Facing::West } else { Facing::East };
     let y_face = if sy > 0 { Facing::South } else { Facing::North };
-    if solid(cx, cy) {
-        return Some(hit(0.0, x_face, (cx, cy)));
-    }
+    let (ahead_x, behind_x) = if sx > 0 { (EAST, WEST) } else { (WEST, EAST) };
+    let (ahead_y, behind_y) = if sy > 0 { (NORTH, SOUTH) } else { (SOUTH, NORTH) };
     // Whether coordinate `p` of a point in cell `c` lies in the slab on the side the
     // ray moves away from (direction sign `s`).
     let in_back_slab = |p: f32, c: i64, s: i64| {
@@ -85,16 +106,20 @@ pub(crate) fn trace(
     // None in the start cell, else whether the ray entered across an x boundary.
     let mut entered_across_x: Option<bool> = None;
     for _ in 0..max_steps {
+        let here = sides(cx, cy);
+        if here & SOLID_CELL != 0 {
+            return (t_enter <= max_t).then(|| hit(t_enter, x_face, (cx, cy)));
+        }
         // Slabs behind the ray can only be met at the entry point (their end face).
-        if entered_across_x != Some(true) && solid(cx - sx, cy) && in_back_slab(ox + t_enter * rx, cx, sx) {
+        if here & behind_x != 0 && entered_across_x != Some(true) && in_back_slab(ox + t_enter * rx, cx, sx) {
             return (t_enter <= max_t).then(|| hit(t_enter, y_face, (cx, cy)));
         }
-        if entered_across_x != Some(false) && solid(cx, cy - sy) && in_back_slab(oy + t_enter * ry, cy, sy) {
+        if here & behind_y != 0 && entered_across_x != Some(false) && in_back_slab(oy + t_enter * ry, cy, sy) {
             return (t_enter <= max_t).then(|| hit(t_enter, x_face, (cx, cy)));
         }
         let t_exit = tmax_x.min(tmax_y);
         let mut best: Option<(f32, Facing)> = None;
-        if solid(cx + sx, cy) {
+        if here & ahead_x != 0 {
             let plane = tmax_x - slab_x;
             let t = plane.max(t_enter);
             if t <= t_exit {
@@ -103,7 +128,7 @@ pub(crate) fn trace(
                 best = Some((t, face));
             }
         }
-        if solid(cx, cy + sy) {
+        if here & ahead_y != 0 {
             let plane = tmax_y - slab_y;
             let t = plane.max(t_enter);
             if t <= t_exit && best.is_none_or(|(b, _)| t < b) {
@@ -140,7 +165,7 @@ pub fn cast_ray(grid: &Grid, x: f32, y: f32, angle_deg: f32, max_dist: f32) -> f
     let h = grid.height as i64;
     let solid = |cx: i64, cy: i64| !grid.is_open(h - 1 - cy, cx);
     let steps = 2 * (grid.width + grid.height) + 4;
-    match trace(solid, (x, y), (cos, sin), max_dist, steps) {
+    match trace(|cx, cy| sides_of(solid, cx, cy), (x, y), (cos, sin), max_dist, steps) {
         Some(hit) => hit.t.min(max_dist),
         None => max_dist,
     }
