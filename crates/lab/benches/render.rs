@@ -30,7 +30,10 @@ fn main() {
     let grid = Grid::from_maze(&maze);
     let mut themes = Themes::all_default();
     for (i, t) in themes.0.iter_mut().enumerate().skip(1) {
-        *t = Theme { floor: (i * 7 % 20) as u8, wall: (i * 3 % 20) as u8 };
+        *t = Theme {
+            floor: (i * 7 % 20) as u8,
+            wall: (i * 3 % 20) as u8,
+        };
     }
     let mut cells = Vec::new();
     let mut apples = Vec::new();
@@ -40,7 +43,13 @@ fn main() {
             match maze.at(row, col) {
                 b'*' => {}
                 b'A' => {
-                    apples.push(Sprite { x, y, z: 1.0, width: 25.0, height: 30.0 });
+                    apples.push(Sprite {
+                        x,
+                        y,
+                        z: 1.0,
+                        width: 25.0,
+                        height: 30.0,
+                    });
                     cells.push((x, y));
                 }
                 _ => cells.push((x, y)),
@@ -48,12 +57,17 @@ fn main() {
         }
     }
     apples.truncate(apples.len().div_ceil(2)); // half the A cells hold apples (ENV_SPEC §5)
-    // 1024 views: every open cell, offset inside it, at yaws 37° apart.
+                                               // 1024 views: every open cell, offset inside it, at yaws 37° apart.
     let views: Vec<Camera> = (0..1024)
         .map(|i| {
             let (x, y) = cells[i * 7 % cells.len()];
             let off = (i % 5) as f32 * 8.0 - 16.0;
-            Camera { x: x + off, y: y - off, z: 51.0, yaw_deg: (i * 37 % 360) as f32 - 180.0 }
+            Camera {
+                x: x + off,
+                y: y - off,
+                z: 51.0,
+                yaw_deg: (i * 37 % 360) as f32 - 180.0,
+            }
         })
         .collect();
     for (w, h, frames) in [(96, 72, 200_000), (384, 288, 20_000)] {
@@ -64,7 +78,13 @@ fn main() {
         }
         let (start, cpu_start) = (Instant::now(), thread_cpu_seconds());
         for i in 0..frames {
-            r.render(&grid, &themes, &views[i % views.len()], black_box(&apples), &mut out);
+            r.render(
+                &grid,
+                &themes,
+                &views[i % views.len()],
+                black_box(&apples),
+                &mut out,
+            );
             black_box(&out);
         }
         let s = start.elapsed().as_secs_f64();

@@ -6,7 +6,12 @@ use lab::render::{Camera, Renderer, Sprite};
 use maze::{generate, MazeParams};
 use std::{fs::File, io::BufWriter, path::Path};
 
-fn write_png(path: &Path, w: usize, h: usize, rgb: &[u8]) -> Result<(), Box<dyn std::error::Error>> {
+fn write_png(
+    path: &Path,
+    w: usize,
+    h: usize,
+    rgb: &[u8],
+) -> Result<(), Box<dyn std::error::Error>> {
     let mut enc = png::Encoder::new(BufWriter::new(File::create(path)?), w as u32, h as u32);
     enc.set_color(png::ColorType::Rgb);
     enc.set_depth(png::BitDepth::Eight);
@@ -48,19 +53,34 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let grid = Grid::from_maze(&maze);
     let mut themes = Themes::all_default();
     for (i, t) in themes.0.iter_mut().enumerate().skip(1) {
-        *t = Theme { floor: (i * 7 % 20) as u8, wall: (i * 3 % 20) as u8 };
+        *t = Theme {
+            floor: (i * 7 % 20) as u8,
+            wall: (i * 3 % 20) as u8,
+        };
     }
     let mut apples = Vec::new();
     for row in 0..maze.height {
         for col in 0..maze.width {
             if maze.at(row, col) == b'A' {
                 let (x, y) = grid.cell_centre(row, col);
-                apples.push(Sprite { x, y, z: 1.0, width: 25.0, height: 30.0 });
+                apples.push(Sprite {
+                    x,
+                    y,
+                    z: 1.0,
+                    width: 25.0,
+                    height: 30.0,
+                });
             }
         }
     }
     // (row, col, yaw): down the corridor, through rooms, at a doorway.
-    let views = [(5, 3, 0.0f32), (1, 1, -90.0), (9, 4, 90.0), (7, 8, 180.0), (5, 7, 30.0)];
+    let views = [
+        (5, 3, 0.0f32),
+        (1, 1, -90.0),
+        (9, 4, 90.0),
+        (7, 8, 180.0),
+        (5, 7, 30.0),
+    ];
     for (w, h, k) in [(384, 288, 1), (96, 72, 4)] {
         let mut r = Renderer::new(w, h);
         let mut frame = vec![0u8; w * h * 3];
@@ -69,7 +89,18 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
                 continue;
             }
             let (x, y) = grid.cell_centre(row as usize, col as usize);
-            r.render(&grid, &themes, &Camera { x, y, z: 51.0, yaw_deg: yaw }, &apples, &mut frame);
+            r.render(
+                &grid,
+                &themes,
+                &Camera {
+                    x,
+                    y,
+                    z: 51.0,
+                    yaw_deg: yaw,
+                },
+                &apples,
+                &mut frame,
+            );
             let path = Path::new(&dir).join(format!("render_{w}x{h}_view{i}.png"));
             write_png(&path, w * k, h * k, &upscale(w, h, &frame, k))?;
             println!("wrote {}", path.display());

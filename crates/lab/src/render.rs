@@ -18,7 +18,9 @@ mod ray;
 pub use ray::{cast_ray, WALL_THICKNESS};
 
 use crate::geometry::{Grid, Themes, CELL_SIZE, FLOOR_Z, WALL_HEIGHT};
-use crate::textures::{self, APPLE_SIZE, MIP_LEVELS, MIP_OFFSETS, OPAQUE, TEX_LOG2, TEX_SIZE, TEX_STRIDE};
+use crate::textures::{
+    self, APPLE_SIZE, MIP_LEVELS, MIP_OFFSETS, OPAQUE, TEX_LOG2, TEX_SIZE, TEX_STRIDE,
+};
 use ray::{sides_of, trace, Facing};
 
 /// The viewpoint: eye position and heading (ENV_SPEC §3 yaw convention).
@@ -130,7 +132,8 @@ impl CellTable {
             let open = !solid(cx, cy);
             let floor = (theme.floor as usize % textures::FLOOR_NAMES.len()) * TEX_STRIDE;
             self.floor_base.push(if open { floor as u32 } else { 0 });
-            self.walls.push(theme.wall % textures::WALL_NAMES.len() as u8);
+            self.walls
+                .push(theme.wall % textures::WALL_NAMES.len() as u8);
         }
         self.source = Some((grid.clone(), themes.clone()));
     }
@@ -228,18 +231,25 @@ impl Renderer {
         let focal = width as f32 / 2.0; // (W/2) / tan(45°)
         let half_w = width as f32 / 2.0;
         let half_h = height as f32 / 2.0;
-        let col_slope = (0..width).map(|c| (c as f32 + 0.5 - half_w) / focal).collect();
+        let col_slope = (0..width)
+            .map(|c| (c as f32 + 0.5 - half_w) / focal)
+            .collect();
         let sky_rows = height.div_ceil(2);
         let sky = (0..sky_rows)
             .map(|r| {
                 // Elevation of the row's centre; the skybox's up face starts at 45°.
                 let elevation = ((half_h - r as f32 - 0.5) / focal).atan().to_degrees();
                 let a = (elevation / 45.0).clamp(0.0, 1.0) * 0.6;
-                let c = |k: usize| (textures::SKY_SIDE_RGB[k] * (1.0 - a) + textures::SKY_UP_RGB[k] * a).round() as u8;
+                let c = |k: usize| {
+                    (textures::SKY_SIDE_RGB[k] * (1.0 - a) + textures::SKY_UP_RGB[k] * a).round()
+                        as u8
+                };
                 textures::pack(c(0), c(1), c(2))
             })
             .collect();
-        let row_scale = (sky_rows..height).map(|r| focal / (r as f32 + 0.5 - half_h)).collect();
+        let row_scale = (sky_rows..height)
+            .map(|r| focal / (r as f32 + 0.5 - half_h))
+            .collect();
         Renderer {
             width,
             height,
@@ -268,7 +278,14 @@ impl Renderer {
     ///
     /// # Panics
     /// If `out.len() != width · height · 3` (a caller bug, not a data error).
-    pub fn render(&mut self, grid: &Grid, themes: &Themes, camera: &Camera, sprites: &[Sprite], out: &mut [u8]) {
+    pub fn render(
+        &mut self,
+        grid: &Grid,
+        themes: &Themes,
+        camera: &Camera,
+        sprites: &[Sprite],
+        out: &mut [u8],
+    ) {
         self.render_with(grid, themes, camera, sprites, out, true);
     }
 
@@ -295,7 +312,11 @@ impl Renderer {
         }
         self.cells.update(grid, themes);
         let (sin, cos) = camera.yaw_deg.to_radians().sin_cos();
-        let view = View { fwd: (cos, sin), right: (sin, -cos), camera: *camera };
+        let view = View {
+            fwd: (cos, sin),
+            right: (sin, -cos),
+            camera: *camera,
+        };
         self.cast_columns(&view);
         self.compose(&view, out, simd);
         self.sprites(&view, sprites, out);
@@ -344,7 +365,8 @@ impl Renderer {
             let wall = cells.walls[cells.index(hit.cell.0, hit.cell.1)] as usize;
             cols.base[c] = (wall * TEX_STRIDE + MIP_OFFSETS[level] + u * size) as i32;
             cols.vmask[c] = size as i32 - 1;
-            cols.shade[c] = (facing_shade(hit.facing) * cell_light(hit.cell.0, hit.cell.1) >> 8) as i32;
+            cols.shade[c] =
+                ((facing_shade(hit.facing) * cell_light(hit.cell.0, hit.cell.1)) >> 8) as i32;
             // v (texels down from the top of the 100-high face) at row 0's centre, 16.16.
             let v0 = (WALL_HEIGHT - eye + (0.5 - half_h) / inv) * TEXELS_PER_UNIT;
             let scale = 65536.0 / (1u32 << level) as f32;
@@ -358,7 +380,7 @@ impl Renderer {
         let f = self.focal;
         let eye = (view.camera.z - FLOOR_Z).max(1e-3);
         let dist = eye * self.row_scale[r - self.sky_rows]; // view-axis distance of the row's floor
-        // World point under column c: camera + dist·(fwd + slope_c·right), linear in c.
+                                                            // World point under column c: camera + dist·(fwd + slope_c·right), linear in c.
         let s0 = self.col_slope[0];
         let x0 = view.camera.x + dist * (view.fwd.0 + s0 * view.right.0);
         let y0 = view.camera.y + dist * (view.fwd.1 + s0 * view.right.1);
@@ -411,7 +433,9 @@ impl Renderer {
                     let cell = (((fy >> 16) & cmask) << shift) | ((fx >> 16) & cmask);
                     let u = (fx >> fr.ushift) & fr.umask;
                     let v = (fy >> fr.ushift) & fr.umask;
-                    let t = self.cells.floor_base[cell as usize] as i32 + fr.off + ((v << fr.vshift) | u);
+                    let t = self.cells.floor_base[cell as usize] as i32
+                        + fr.off
+                        + ((v << fr.vshift) | u);
                     tex.floors[t as usize]
                 } else {
                     self.sky[r]
@@ -430,7 +454,10 @@ impl Renderer {
         use std::arch::x86_64::*;
         let w = self.width;
         let tex = textures::textures();
-        let (walls, floors) = (tex.walls.as_ptr() as *const i32, tex.floors.as_ptr() as *const i32);
+        let (walls, floors) = (
+            tex.walls.as_ptr() as *const i32,
+            tex.floors.as_ptr() as *const i32,
+        );
         let floor_base = self.cells.floor_base.as_ptr() as *const i32;
         // Moved out (no allocation) so that `floor_row` may borrow `self`; put back below.
         let mut columns = std::mem::take(&mut self.columns);
@@ -443,7 +470,8 @@ impl Renderer {
         // Per 128-bit lane: bytes R,G,B of its 4 pixels first, then 4 spare bytes; the
         // permute then joins the two lanes' 12 bytes into 24 contiguous ones.
         let pack3 = _mm256_setr_epi8(
-            0, 1, 2, 4, 5, 6, 8, 9, 10, 12, 13, 14, -1, -1, -1, -1, 0, 1, 2, 4, 5, 6, 8, 9, 10, 12, 13, 14, -1, -1, -1, -1,
+            0, 1, 2, 4, 5, 6, 8, 9, 10, 12, 13, 14, -1, -1, -1, -1, 0, 1, 2, 4, 5, 6, 8, 9, 10, 12,
+            13, 14, -1, -1, -1, -1,
         );
         let join = _mm256_setr_epi32(0, 1, 2, 4, 5, 6, 3, 7);
         let sixteen = _mm_cvtsi32_si128(16);
@@ -453,8 +481,14 @@ impl Renderer {
             let sky = _mm256_set1_epi32(self.sky[r.min(self.sky_rows.saturating_sub(1))] as i32);
             let (mut fx, mut fy, dfx8, dfy8, fmisc) = match &floor {
                 Some(fr) => (
-                    _mm256_add_epi32(_mm256_set1_epi32(fr.fx), _mm256_mullo_epi32(lane, _mm256_set1_epi32(fr.dfx))),
-                    _mm256_add_epi32(_mm256_set1_epi32(fr.fy), _mm256_mullo_epi32(lane, _mm256_set1_epi32(fr.dfy))),
+                    _mm256_add_epi32(
+                        _mm256_set1_epi32(fr.fx),
+                        _mm256_mullo_epi32(lane, _mm256_set1_epi32(fr.dfx)),
+                    ),
+                    _mm256_add_epi32(
+                        _mm256_set1_epi32(fr.fy),
+                        _mm256_mullo_epi32(lane, _mm256_set1_epi32(fr.dfy)),
+                    ),
                     _mm256_set1_epi32(fr.dfx.wrapping_mul(LANES as i32)),
                     _mm256_set1_epi32(fr.dfy.wrapping_mul(LANES as i32)),
                     Some((
@@ -476,13 +510,17 @@ impl Renderer {
                 let (r0, r1) = (ld(&cols.r0), ld(&cols.r1));
                 let v = ld(&cols.v);
                 // Wall iff r0 ≤ r < r1.
-                let wall = _mm256_andnot_si256(_mm256_cmpgt_epi32(r0, rv), _mm256_cmpgt_epi32(r1, rv));
+                let wall =
+                    _mm256_andnot_si256(_mm256_cmpgt_epi32(r0, rv), _mm256_cmpgt_epi32(r1, rv));
                 let wall_bits = _mm256_movemask_ps(_mm256_castsi256_ps(wall));
                 let mut px = sky;
                 if let Some((ushift, umask, vshift, off)) = fmisc {
                     if wall_bits != 0xFF {
                         let cell = _mm256_or_si256(
-                            _mm256_sll_epi32(_mm256_and_si256(_mm256_srl_epi32(fy, sixteen), cmask), shift),
+                            _mm256_sll_epi32(
+                                _mm256_and_si256(_mm256_srl_epi32(fy, sixteen), cmask),
+                                shift,
+                            ),
                             _mm256_and_si256(_mm256_srl_epi32(fx, sixteen), cmask),
                         );
                         // The cell coordinates are monotone in c: if the first and last lane
@@ -497,7 +535,10 @@ impl Renderer {
                         };
                         let u = _mm256_and_si256(_mm256_srl_epi32(fx, ushift), umask);
                         let tv = _mm256_and_si256(_mm256_srl_epi32(fy, ushift), umask);
-                        let t = _mm256_add_epi32(_mm256_add_epi32(base, off), _mm256_or_si256(_mm256_sll_epi32(tv, vshift), u));
+                        let t = _mm256_add_epi32(
+                            _mm256_add_epi32(base, off),
+                            _mm256_or_si256(_mm256_sll_epi32(tv, vshift), u),
+                        );
                         // SAFETY: base is a floor texture's start and the offset lies inside its mip.
                         px = _mm256_i32gather_epi32::<4>(floors, t);
                     }
@@ -505,22 +546,43 @@ impl Renderer {
                     fy = _mm256_add_epi32(fy, dfy8);
                 }
                 if wall_bits != 0 {
-                    let t = _mm256_add_epi32(ld(&cols.base), _mm256_and_si256(_mm256_srai_epi32::<16>(v), ld(&cols.vmask)));
+                    let t = _mm256_add_epi32(
+                        ld(&cols.base),
+                        _mm256_and_si256(_mm256_srai_epi32::<16>(v), ld(&cols.vmask)),
+                    );
                     // SAFETY: for wall lanes, base + (v & vmask) lies inside the column's mip;
                     // other lanes are not loaded (mask).
                     let texel = _mm256_mask_i32gather_epi32::<4>(px, walls, t, wall);
                     let s = ld(&cols.shade);
-                    let rb = _mm256_and_si256(_mm256_srli_epi32::<8>(_mm256_mullo_epi32(_mm256_and_si256(texel, rb_mask), s)), rb_mask);
-                    let g = _mm256_and_si256(_mm256_srli_epi32::<8>(_mm256_mullo_epi32(_mm256_and_si256(texel, g_mask), s)), g_mask);
+                    let rb = _mm256_and_si256(
+                        _mm256_srli_epi32::<8>(_mm256_mullo_epi32(
+                            _mm256_and_si256(texel, rb_mask),
+                            s,
+                        )),
+                        rb_mask,
+                    );
+                    let g = _mm256_and_si256(
+                        _mm256_srli_epi32::<8>(_mm256_mullo_epi32(
+                            _mm256_and_si256(texel, g_mask),
+                            s,
+                        )),
+                        g_mask,
+                    );
                     px = _mm256_blendv_epi8(px, _mm256_or_si256(rb, g), wall);
                 }
-                _mm256_storeu_si256(cols.v.as_mut_ptr().add(c) as *mut __m256i, _mm256_add_epi32(v, ld(&cols.dv)));
+                _mm256_storeu_si256(
+                    cols.v.as_mut_ptr().add(c) as *mut __m256i,
+                    _mm256_add_epi32(v, ld(&cols.dv)),
+                );
                 let bytes = _mm256_permutevar8x32_epi32(_mm256_shuffle_epi8(px, pack3), join);
                 let dst = row.add(3 * c);
                 if c + LANES <= w {
                     // SAFETY: pixels c..c+8 of row r: 24 bytes inside `out`.
                     _mm_storeu_si128(dst as *mut __m128i, _mm256_castsi256_si128(bytes));
-                    _mm_storel_epi64(dst.add(16) as *mut __m128i, _mm256_extracti128_si256::<1>(bytes));
+                    _mm_storel_epi64(
+                        dst.add(16) as *mut __m128i,
+                        _mm256_extracti128_si256::<1>(bytes),
+                    );
                 } else {
                     let mut tmp = [0u8; 32];
                     _mm256_storeu_si256(tmp.as_mut_ptr() as *mut __m256i, bytes);
@@ -544,7 +606,8 @@ impl Renderer {
                 self.order.push((depth, i as u32));
             }
         }
-        self.order.sort_unstable_by(|a, b| b.0.total_cmp(&a.0).then(a.1.cmp(&b.1)));
+        self.order
+            .sort_unstable_by(|a, b| b.0.total_cmp(&a.0).then(a.1.cmp(&b.1)));
         let apple = &textures::textures().apple;
         let n = APPLE_SIZE;
         for &(depth, i) in &self.order {
@@ -591,7 +654,8 @@ struct View {
 /// to the chain, i.e. the binary exponent of texels·√2 (no libm call; NaN → 0).
 #[inline]
 fn mip_level(texels: f32) -> usize {
-    if !(texels > 1.0) {
+    // Also catches NaN.
+    if texels.is_nan() || texels <= 1.0 {
         return 0;
     }
     let exponent = ((texels * std::f32::consts::SQRT_2).to_bits() >> 23) as i32 - 127;
@@ -668,23 +732,55 @@ mod tests {
     #[test]
     fn wall_straight_ahead_fills_the_middle_columns() {
         let (w, h) = (96, 72);
-        let img = frame(&corridor(), w, h, Camera { x: 350.0, y: 150.0, z: EYE, yaw_deg: 0.0 }, &[]);
+        let img = frame(
+            &corridor(),
+            w,
+            h,
+            Camera {
+                x: 350.0,
+                y: 150.0,
+                z: EYE,
+                yaw_deg: 0.0,
+            },
+            &[],
+        );
         for c in 40..56 {
-            assert!(is_default_wall(px(&img, w, h / 2, c)), "column {c}: {:?}", px(&img, w, h / 2, c));
+            assert!(
+                is_default_wall(px(&img, w, h / 2, c)),
+                "column {c}: {:?}",
+                px(&img, w, h / 2, c)
+            );
         }
         assert!(is_sky(px(&img, w, 0, 48)), "top: {:?}", px(&img, w, 0, 48));
-        assert!(is_default_floor(px(&img, w, h - 1, 48)), "bottom: {:?}", px(&img, w, h - 1, 48));
+        assert!(
+            is_default_floor(px(&img, w, h - 1, 48)),
+            "bottom: {:?}",
+            px(&img, w, h - 1, 48)
+        );
     }
 
     #[test]
     fn projected_wall_height_matches_the_pinhole_formula() {
         for (w, h) in [(96, 72), (384, 288), (17, 13)] {
             for x in [180.0f32, 250.0, 330.0, 410.0, 500.0, 560.0] {
-                let img = frame(&corridor(), w, h, Camera { x, y: 150.0, z: EYE, yaw_deg: 0.0 }, &[]);
+                let img = frame(
+                    &corridor(),
+                    w,
+                    h,
+                    Camera {
+                        x,
+                        y: 150.0,
+                        z: EYE,
+                        yaw_deg: 0.0,
+                    },
+                    &[],
+                );
                 // The east wall's face is 1 unit inside the last open cell: x = 599.
                 let expected = literal_wall_rows(w, h, 599.0 - x);
                 let c = w / 2;
-                let got = (0..h).filter(|&r| is_default_wall(px(&img, w, r, c))).count();
+                let got = (0..h)
+                    .filter(|&r| is_default_wall(px(&img, w, r, c)))
+                    .count();
                 assert!(
                     (got as i64 - expected as i64).abs() <= 1,
                     "{w}×{h}, camera x {x}: {got} wall rows, pinhole says {expected}"
@@ -696,7 +792,13 @@ mod tests {
     #[test]
     fn apple_ahead_is_visible_and_hidden_behind_a_wall() {
         let (w, h) = (96, 72);
-        let apple = |x: f32, y: f32| Sprite { x, y, z: 1.0, width: 25.0, height: 30.0 };
+        let apple = |x: f32, y: f32| Sprite {
+            x,
+            y,
+            z: 1.0,
+            width: 25.0,
+            height: 30.0,
+        };
         let red = |img: &[u8]| {
             (h / 2..h)
                 .flat_map(|r| (40..56).map(move |c| (r, c)))
@@ -707,12 +809,28 @@ mod tests {
                 .count()
         };
         let grid = open_room();
-        let cam = Camera { x: 150.0, y: 450.0, z: EYE, yaw_deg: 0.0 };
+        let cam = Camera {
+            x: 150.0,
+            y: 450.0,
+            z: EYE,
+            yaw_deg: 0.0,
+        };
         let img = frame(&grid, w, h, cam, &[apple(300.0, 450.0)]);
         assert!(red(&img) > 20, "red pixels ahead: {}", red(&img));
         assert_eq!(red(&frame(&grid, w, h, cam, &[])), 0, "no apple, no red");
         // Behind the wall: the same apple beyond the east wall of the corridor.
-        let img = frame(&corridor(), w, h, Camera { x: 350.0, y: 150.0, z: EYE, yaw_deg: 0.0 }, &[apple(650.0, 150.0)]);
+        let img = frame(
+            &corridor(),
+            w,
+            h,
+            Camera {
+                x: 350.0,
+                y: 150.0,
+                z: EYE,
+                yaw_deg: 0.0,
+            },
+            &[apple(650.0, 150.0)],
+        );
         assert_eq!(red(&img), 0);
         // Behind the camera: nothing.
         assert_eq!(red(&frame(&grid, w, h, cam, &[apple(50.0, 450.0)])), 0);
@@ -721,8 +839,12 @@ mod tests {
     #[test]
     fn yaw_90_looks_north_towards_row_0() {
         // A north–south corridor (column 1, rows 1..=7); row 1 is a one-cell room `A`.
-        let rows = ["***", "* *", "* *", "* *", "* *", "* *", "* *", "* *", "***"];
-        let vars = ["...", ".A.", "...", "...", "...", "...", "...", "...", "..."];
+        let rows = [
+            "***", "* *", "* *", "* *", "* *", "* *", "* *", "* *", "***",
+        ];
+        let vars = [
+            "...", ".A.", "...", "...", "...", "...", "...", "...", "...",
+        ];
         let maze = maze::Maze {
             height: 9,
             width: 3,
@@ -738,28 +860,81 @@ mod tests {
         let (x, y) = grid.cell_centre(5, 1);
         let mut r = Renderer::new(w, h);
         let mut img = vec![0u8; w * h * 3];
-        r.render(&grid, &themes, &Camera { x, y, z: EYE, yaw_deg: 90.0 }, &[], &mut img);
+        r.render(
+            &grid,
+            &themes,
+            &Camera {
+                x,
+                y,
+                z: EYE,
+                yaw_deg: 90.0,
+            },
+            &[],
+            &mut img,
+        );
         let p = px(&img, w, h / 2, w / 2);
-        assert!(p[0] as u32 > 2 * p[1] as u32, "yaw 90 must see the red north end: {p:?}");
+        assert!(
+            p[0] as u32 > 2 * p[1] as u32,
+            "yaw 90 must see the red north end: {p:?}"
+        );
         let is_red = |p: [u8; 3]| p[0] as u32 > 2 * p[1] as u32;
         let north_rows = (0..h).filter(|&r| is_red(px(&img, w, r, w / 2))).count();
-        r.render(&grid, &themes, &Camera { x, y, z: EYE, yaw_deg: -90.0 }, &[], &mut img);
+        r.render(
+            &grid,
+            &themes,
+            &Camera {
+                x,
+                y,
+                z: EYE,
+                yaw_deg: -90.0,
+            },
+            &[],
+            &mut img,
+        );
         let p = px(&img, w, h / 2, w / 2);
-        assert!(is_default_wall(p), "yaw −90 must see the green south end: {p:?}");
-        let south_rows = (0..h).filter(|&r| is_default_wall(px(&img, w, r, w / 2))).count();
-        assert!(south_rows > north_rows, "the south end is nearer: {south_rows} vs {north_rows}");
+        assert!(
+            is_default_wall(p),
+            "yaw −90 must see the green south end: {p:?}"
+        );
+        let south_rows = (0..h)
+            .filter(|&r| is_default_wall(px(&img, w, r, w / 2)))
+            .count();
+        assert!(
+            south_rows > north_rows,
+            "the south end is nearer: {south_rows} vs {north_rows}"
+        );
     }
 
     #[test]
     fn same_inputs_give_identical_bytes() {
         let grid = open_room();
-        let sprites = [Sprite { x: 420.0, y: 380.0, z: 1.0, width: 25.0, height: 30.0 }];
-        let cam = Camera { x: 230.0, y: 310.0, z: EYE, yaw_deg: 17.0 };
+        let sprites = [Sprite {
+            x: 420.0,
+            y: 380.0,
+            z: 1.0,
+            width: 25.0,
+            height: 30.0,
+        }];
+        let cam = Camera {
+            x: 230.0,
+            y: 310.0,
+            z: EYE,
+            yaw_deg: 17.0,
+        };
         let a = frame(&grid, 96, 72, cam, &sprites);
         let mut r = Renderer::new(96, 72);
         let mut b = vec![0u8; a.len()];
         r.render(&grid, &Themes::all_default(), &cam, &sprites, &mut b);
-        r.render(&grid, &Themes::all_default(), &Camera { yaw_deg: 200.0, ..cam }, &[], &mut b);
+        r.render(
+            &grid,
+            &Themes::all_default(),
+            &Camera {
+                yaw_deg: 200.0,
+                ..cam
+            },
+            &[],
+            &mut b,
+        );
         r.render(&grid, &Themes::all_default(), &cam, &sprites, &mut b);
         assert!(a == b, "re-rendering the same view changed the bytes");
     }
@@ -769,12 +944,23 @@ mod tests {
         let grid = open_room();
         let mut themes = Themes::all_default();
         themes.0[0] = Theme { floor: 5, wall: 9 };
-        let sprites = [Sprite { x: 420.0, y: 380.0, z: 1.0, width: 25.0, height: 30.0 }];
+        let sprites = [Sprite {
+            x: 420.0,
+            y: 380.0,
+            z: 1.0,
+            width: 25.0,
+            height: 30.0,
+        }];
         for (w, h) in [(96, 72), (17, 13), (384, 288), (9, 7)] {
             let mut r = Renderer::new(w, h);
             let (mut a, mut b) = (vec![0u8; w * h * 3], vec![1u8; w * h * 3]);
             for i in 0..12 {
-                let cam = Camera { x: 130.0 + 53.0 * i as f32, y: 170.0 + 41.0 * i as f32, z: EYE, yaw_deg: 31.0 * i as f32 };
+                let cam = Camera {
+                    x: 130.0 + 53.0 * i as f32,
+                    y: 170.0 + 41.0 * i as f32,
+                    z: EYE,
+                    yaw_deg: 31.0 * i as f32,
+                };
                 r.render_with(&grid, &themes, &cam, &sprites, &mut a, true);
                 r.render_with(&grid, &themes, &cam, &sprites, &mut b, false);
                 assert!(a == b, "{w}×{h} view {i}: SIMD and scalar differ");
@@ -784,9 +970,21 @@ mod tests {
 
     #[test]
     fn mip_level_rounds_log2() {
-        for (texels, level) in [(0.1, 0), (1.0, 0), (1.41, 0), (1.42, 1), (2.0, 1), (2.8, 1), (2.9, 2), (40.0, 5), (1e9, 6)] {
+        for (texels, level) in [
+            (0.1, 0),
+            (1.0, 0),
+            (1.41, 0),
+            (1.42, 1),
+            (2.0, 1),
+            (2.8, 1),
+            (2.9, 2),
+            (40.0, 5),
+            (1e9, 6),
+        ] {
             assert_eq!(mip_level(texels), level, "{texels}");
-            let reference = (texels.log2() + 0.5).floor().clamp(0.0, (MIP_LEVELS - 1) as f32) as usize;
+            let reference = (texels.log2() + 0.5)
+                .floor()
+                .clamp(0.0, (MIP_LEVELS - 1) as f32) as usize;
             assert_eq!(level, reference, "{texels}");
         }
         assert_eq!(mip_level(f32::NAN), 0);
@@ -803,14 +1001,26 @@ mod tests {
         assert!((cast_ray(&g, 150.0, 150.0, 90.0, 1e4) - 49.0).abs() < 1e-3);
         assert!((cast_ray(&g, 150.0, 150.0, -90.0, 1e4) - 49.0).abs() < 1e-3);
         assert!((cast_ray(&g, 150.0, 150.0, 45.0, 1e4) - 49.0 * 2f32.sqrt()).abs() < 1e-3);
-        assert_eq!(cast_ray(&g, 150.0, 150.0, 0.0, 100.0), 100.0, "capped at max_dist");
-        assert_eq!(cast_ray(&g, 50.0, 50.0, 0.0, 100.0), 0.0, "inside a solid cell");
+        assert_eq!(
+            cast_ray(&g, 150.0, 150.0, 0.0, 100.0),
+            100.0,
+            "capped at max_dist"
+        );
+        assert_eq!(
+            cast_ray(&g, 50.0, 50.0, 0.0, 100.0),
+            0.0,
+            "inside a solid cell"
+        );
         // An L: open cells A = row 2 col 1 (x 100–200, y 100–200), B = row 2 col 2
         // (x 200–300, y 100–200), C = row 1 col 2 (x 200–300, y 200–300). Slabs: A west,
         // south, north (y 199–200); B east, south; C west (x 200–201), east, north.
         let l = Grid::from_rows(&["****", "** *", "*  *", "****"]);
         let near = |got: f32, want: f32| assert!((got - want).abs() < 1e-2, "{got} vs {want}");
-        let (sin20, sin60, sin70) = (20f32.to_radians().sin(), 60f32.to_radians().sin(), 70f32.to_radians().sin());
+        let (sin20, sin60, sin70) = (
+            20f32.to_radians().sin(),
+            60f32.to_radians().sin(),
+            70f32.to_radians().sin(),
+        );
         // East from A through B to B's east face x = 299.
         near(cast_ray(&l, 150.0, 150.0, 0.0, 1e4), 149.0);
         // North from B through C to C's north face y = 299.
@@ -827,18 +1037,35 @@ mod tests {
         // y = 200 puts the ray inside C's west slab (x ≤ 201): its end face, t = 50.
         near(cast_ray(&l, 200.5, 150.0, 90.0, 1e4), 50.0);
         // The same a hair east of north (the slab is then behind the ray's x motion).
-        near(cast_ray(&l, 200.5, 150.0, 89.9, 1e4), 50.0 / 89.9f32.to_radians().sin());
+        near(
+            cast_ray(&l, 200.5, 150.0, 89.9, 1e4),
+            50.0 / 89.9f32.to_radians().sin(),
+        );
         // And a ray that clears the slab: x at y = 200 is 200.5 + 50/tan 80° = 209.3.
-        near(cast_ray(&l, 200.5, 150.0, 80.0, 1e4), 149.0 / 80f32.to_radians().sin());
+        near(
+            cast_ray(&l, 200.5, 150.0, 80.0, 1e4),
+            149.0 / 80f32.to_radians().sin(),
+        );
     }
 
     #[test]
     fn any_resolution_fills_every_pixel() {
         let grid = open_room();
-        let sprites = [Sprite { x: 420.0, y: 380.0, z: 1.0, width: 25.0, height: 30.0 }];
+        let sprites = [Sprite {
+            x: 420.0,
+            y: 380.0,
+            z: 1.0,
+            width: 25.0,
+            height: 30.0,
+        }];
         for (w, h) in [(17, 13), (384, 288), (1, 1), (2, 3), (96, 72)] {
             for yaw in [0.0, 33.0, 90.0, 181.0, -45.0] {
-                let cam = Camera { x: 230.0, y: 310.0, z: EYE, yaw_deg: yaw };
+                let cam = Camera {
+                    x: 230.0,
+                    y: 310.0,
+                    z: EYE,
+                    yaw_deg: yaw,
+                };
                 let mut r = Renderer::new(w, h);
                 // Two sentinel fills: a pixel the renderer skipped keeps its sentinel.
                 let mut a = vec![0u8; w * h * 3];
@@ -850,13 +1077,39 @@ mod tests {
         }
         // Degenerate sizes and cameras do not panic.
         let mut r = Renderer::new(0, 0);
-        r.render(&grid, &Themes::all_default(), &Camera { x: 0.0, y: 0.0, z: EYE, yaw_deg: 0.0 }, &[], &mut []);
+        r.render(
+            &grid,
+            &Themes::all_default(),
+            &Camera {
+                x: 0.0,
+                y: 0.0,
+                z: EYE,
+                yaw_deg: 0.0,
+            },
+            &[],
+            &mut [],
+        );
         let mut out = vec![0u8; 17 * 13 * 3];
         let mut r = Renderer::new(17, 13);
         for cam in [
-            Camera { x: -500.0, y: 1e6, z: EYE, yaw_deg: 10.0 },
-            Camera { x: f32::NAN, y: 150.0, z: f32::NAN, yaw_deg: f32::NAN },
-            Camera { x: 150.0, y: 150.0, z: 500.0, yaw_deg: 1e9 },
+            Camera {
+                x: -500.0,
+                y: 1e6,
+                z: EYE,
+                yaw_deg: 10.0,
+            },
+            Camera {
+                x: f32::NAN,
+                y: 150.0,
+                z: f32::NAN,
+                yaw_deg: f32::NAN,
+            },
+            Camera {
+                x: 150.0,
+                y: 150.0,
+                z: 500.0,
+                yaw_deg: 1e9,
+            },
         ] {
             r.render(&grid, &Themes::all_default(), &cam, &sprites, &mut out);
         }

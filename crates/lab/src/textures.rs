@@ -157,7 +157,8 @@ pub fn unpack(texel: u32) -> [u8; 3] {
 
 /// Deterministic integer hash (a murmur3-style finaliser) → [−1, 1).
 fn noise(a: u32, b: u32, seed: u32) -> f32 {
-    let mut h = a.wrapping_mul(0x9E37_79B1) ^ b.wrapping_mul(0x85EB_CA77) ^ seed.wrapping_mul(0xC2B2_AE3D);
+    let mut h =
+        a.wrapping_mul(0x9E37_79B1) ^ b.wrapping_mul(0x85EB_CA77) ^ seed.wrapping_mul(0xC2B2_AE3D);
     h ^= h >> 16;
     h = h.wrapping_mul(0x7FEB_352D);
     h ^= h >> 15;
@@ -189,7 +190,11 @@ impl Blocks {
         let n = TEX_SIZE as u32;
         let (bh, bw) = (n / self.rows, n / self.cols);
         let row = y / bh;
-        let shift = if self.stagger && row % 2 == 1 { bw / 2 } else { 0 };
+        let shift = if self.stagger && row % 2 == 1 {
+            bw / 2
+        } else {
+            0
+        };
         let xs = (x + shift) % n;
         let (col, lx, ly) = (xs / bw, xs % bw, y % bh);
         let grain = self.texel_spread * noise(x, y, seed);
@@ -209,16 +214,17 @@ impl Blocks {
 /// Pattern of a MISHMASH style (the digit in `lg_style_0N_…`): each style looks different,
 /// which keeps rooms of different themes apart at a glance.
 fn pattern(style: u32, wall: bool) -> Blocks {
-    let b = |rows, cols, stagger, mortar, mortar_factor, block_spread, texel_spread, bevel| Blocks {
-        rows,
-        cols,
-        stagger,
-        mortar,
-        mortar_factor,
-        block_spread,
-        texel_spread,
-        bevel,
-    };
+    let b =
+        |rows, cols, stagger, mortar, mortar_factor, block_spread, texel_spread, bevel| Blocks {
+            rows,
+            cols,
+            stagger,
+            mortar,
+            mortar_factor,
+            block_spread,
+            texel_spread,
+            bevel,
+        };
     match (wall, style) {
         (true, 1) => b(8, 4, true, 1, 0.55, 0.08, 0.05, 0.08),
         (true, 2) => b(2, 2, false, 2, 0.6, 0.04, 0.03, 0.18),
@@ -243,7 +249,9 @@ fn style_of(name: &str) -> u32 {
 /// so that clamping at 0/255 does not shift the mean.
 fn image(blocks: &Blocks, mean: [f32; 3], seed: u32) -> Vec<[u8; 3]> {
     let n = TEX_SIZE as u32;
-    let factors: Vec<f32> = (0..n * n).map(|i| blocks.factor(i % n, i / n, seed)).collect();
+    let factors: Vec<f32> = (0..n * n)
+        .map(|i| blocks.factor(i % n, i / n, seed))
+        .collect();
     let fmean = factors.iter().sum::<f32>() / factors.len() as f32;
     let mut out = vec![[0u8; 3]; factors.len()];
     for c in 0..3 {
@@ -360,7 +368,11 @@ fn apple_colour(x: f32, y: f32) -> Option<[f32; 3]> {
     let light = (-0.45 * nx + 0.5 * ny + 0.74 * nz).max(0.0);
     let shade = 0.35 + 0.75 * light;
     let spec = if light > 0.97 { 90.0 } else { 0.0 };
-    Some([(205.0 * shade + spec).min(255.0), 22.0 * shade + spec, 28.0 * shade + spec])
+    Some([
+        (205.0 * shade + spec).min(255.0),
+        22.0 * shade + spec,
+        28.0 * shade + spec,
+    ])
 }
 
 fn build() -> TextureSet {
@@ -374,7 +386,11 @@ fn build() -> TextureSet {
         let img = image(&pattern(style_of(name), true), mean, 2000 + i as u32);
         pack_mips(&mips(&img), true, &mut walls);
     }
-    TextureSet { floors, walls, apple: apple() }
+    TextureSet {
+        floors,
+        walls,
+        apple: apple(),
+    }
 }
 
 #[cfg(test)]
@@ -398,14 +414,21 @@ mod tests {
     fn names_and_means_match_the_measured_json() {
         let text = include_str!("../data/texture_mean_colors.json");
         let json: serde_json::Value = serde_json::from_str(text).unwrap();
-        for (kind, names, means) in
-            [("floor", &FLOOR_NAMES, &FLOOR_MEAN_RGB), ("wall", &WALL_NAMES, &WALL_MEAN_RGB)]
-        {
+        for (kind, names, means) in [
+            ("floor", &FLOOR_NAMES, &FLOOR_MEAN_RGB),
+            ("wall", &WALL_NAMES, &WALL_MEAN_RGB),
+        ] {
             let table = json[kind].as_object().unwrap();
             assert_eq!(table.len(), 20, "{kind} count");
             // serde_json's map is sorted; the file's own order is the MISHMASH order.
-            let pos: Vec<usize> = names.iter().map(|n| text.find(&format!("\"{n}\"")).unwrap()).collect();
-            assert!(pos.windows(2).all(|p| p[0] < p[1]), "{kind} names out of file order");
+            let pos: Vec<usize> = names
+                .iter()
+                .map(|n| text.find(&format!("\"{n}\"")).unwrap())
+                .collect();
+            assert!(
+                pos.windows(2).all(|p| p[0] < p[1]),
+                "{kind} names out of file order"
+            );
             for (name, mean) in names.iter().zip(means) {
                 let m = &table[*name]["mean_rgb"];
                 for c in 0..3 {
@@ -417,17 +440,29 @@ mod tests {
         assert_eq!(WALL_NAMES[0], "lg_style_01_wall_green");
         let sky = &json["sky_03"];
         for c in 0..3 {
-            let side: f64 =
-                ["lf", "rt", "ft", "bk"].iter().map(|f| sky[f]["mean_rgb"][c].as_f64().unwrap()).sum::<f64>() / 4.0;
-            assert!((side - SKY_SIDE_RGB[c] as f64).abs() < 0.1, "sky side channel {c}");
-            assert_eq!(sky["up"]["mean_rgb"][c].as_f64().unwrap() as f32, SKY_UP_RGB[c]);
+            let side: f64 = ["lf", "rt", "ft", "bk"]
+                .iter()
+                .map(|f| sky[f]["mean_rgb"][c].as_f64().unwrap())
+                .sum::<f64>()
+                / 4.0;
+            assert!(
+                (side - SKY_SIDE_RGB[c] as f64).abs() < 0.1,
+                "sky side channel {c}"
+            );
+            assert_eq!(
+                sky["up"]["mean_rgb"][c].as_f64().unwrap() as f32,
+                SKY_UP_RGB[c]
+            );
         }
     }
 
     #[test]
     fn every_texture_and_mip_has_the_measured_mean_colour() {
         let t = textures();
-        for (set, means, what) in [(&t.floors, &FLOOR_MEAN_RGB, "floor"), (&t.walls, &WALL_MEAN_RGB, "wall")] {
+        for (set, means, what) in [
+            (&t.floors, &FLOOR_MEAN_RGB, "floor"),
+            (&t.walls, &WALL_MEAN_RGB, "wall"),
+        ] {
             assert_eq!(set.len(), 20 * TEX_STRIDE);
             for (i, target) in means.iter().enumerate() {
                 for level in 0..MIP_LEVELS {
@@ -449,9 +484,14 @@ mod tests {
     fn textures_have_a_visible_pattern_and_tile() {
         let t = textures();
         for i in 0..20 {
-            let px: Vec<[u8; 3]> = t.walls[i * TEX_STRIDE..i * TEX_STRIDE + 4096].iter().map(|&p| unpack(p)).collect();
+            let px: Vec<[u8; 3]> = t.walls[i * TEX_STRIDE..i * TEX_STRIDE + 4096]
+                .iter()
+                .map(|&p| unpack(p))
+                .collect();
             let lum = |p: &[u8; 3]| p.iter().map(|&c| c as u32).sum::<u32>();
-            let (lo, hi) = px.iter().fold((u32::MAX, 0), |(lo, hi), p| (lo.min(lum(p)), hi.max(lum(p))));
+            let (lo, hi) = px.iter().fold((u32::MAX, 0), |(lo, hi), p| {
+                (lo.min(lum(p)), hi.max(lum(p)))
+            });
             assert!(hi > lo + 30, "wall {i} is nearly flat: {lo}..{hi}");
         }
     }
@@ -461,10 +501,24 @@ mod tests {
         let a = &textures().apple;
         let n = APPLE_SIZE;
         assert_eq!(a[0] & OPAQUE, 0, "top-left corner must be transparent");
-        assert_eq!(a[(n - 1) * n + n - 1] & OPAQUE, 0, "bottom-right corner must be transparent");
-        let opaque: Vec<[u8; 3]> = a.iter().filter(|&&t| t & OPAQUE != 0).map(|&t| unpack(t)).collect();
-        let red = opaque.iter().filter(|p| p[0] as u32 > 2 * p[1] as u32 && p[0] > 60).count();
-        let green = opaque.iter().filter(|p| p[1] as u32 > p[0] as u32 + 40).count();
+        assert_eq!(
+            a[(n - 1) * n + n - 1] & OPAQUE,
+            0,
+            "bottom-right corner must be transparent"
+        );
+        let opaque: Vec<[u8; 3]> = a
+            .iter()
+            .filter(|&&t| t & OPAQUE != 0)
+            .map(|&t| unpack(t))
+            .collect();
+        let red = opaque
+            .iter()
+            .filter(|p| p[0] as u32 > 2 * p[1] as u32 && p[0] > 60)
+            .count();
+        let green = opaque
+            .iter()
+            .filter(|p| p[1] as u32 > p[0] as u32 + 40)
+            .count();
         assert!(red * 10 > opaque.len() * 7, "red {red} of {}", opaque.len());
         assert!(green > 5, "leaf texels {green}");
     }

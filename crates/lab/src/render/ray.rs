@@ -72,14 +72,21 @@ pub(crate) fn trace(
 ) -> Option<Hit> {
     let mut cx = (ox / CELL_SIZE).floor() as i64;
     let mut cy = (oy / CELL_SIZE).floor() as i64;
-    let (sx, sy) = (if rx >= 0.0 { 1 } else { -1 }, if ry >= 0.0 { 1 } else { -1 });
+    let (sx, sy) = (
+        if rx >= 0.0 { 1 } else { -1 },
+        if ry >= 0.0 { 1 } else { -1 },
+    );
     // Per axis: t of the next cell boundary, t per cell, slab thickness in t.
     let axis = |o: f32, r: f32, c: i64| -> (f32, f32, f32) {
         if r == 0.0 {
             return (f32::INFINITY, 0.0, 0.0);
         }
         let inv = 1.0 / r.abs();
-        let to_edge = if r > 0.0 { (c + 1) as f32 * CELL_SIZE - o } else { o - c as f32 * CELL_SIZE };
+        let to_edge = if r > 0.0 {
+            (c + 1) as f32 * CELL_SIZE - o
+        } else {
+            o - c as f32 * CELL_SIZE
+        };
         (to_edge * inv, CELL_SIZE * inv, WALL_THICKNESS * inv)
     };
     let (mut tmax_x, tdx, slab_x) = axis(ox, rx, cx);
@@ -89,17 +96,30 @@ pub(crate) fn trace(
             Facing::East | Facing::West => oy + t * ry,
             Facing::North | Facing::South => ox + t * rx,
         };
-        Hit { t, facing, cell, along }
+        Hit {
+            t,
+            facing,
+            cell,
+            along,
+        }
     };
     // Faces met head-on when moving along x / y, and the end faces met when entering across y / x.
     let x_face = if sx > 0 { Facing::West } else { Facing::East };
     let y_face = if sy > 0 { Facing::South } else { Facing::North };
     let (ahead_x, behind_x) = if sx > 0 { (EAST, WEST) } else { (WEST, EAST) };
-    let (ahead_y, behind_y) = if sy > 0 { (NORTH, SOUTH) } else { (SOUTH, NORTH) };
+    let (ahead_y, behind_y) = if sy > 0 {
+        (NORTH, SOUTH)
+    } else {
+        (SOUTH, NORTH)
+    };
     // Whether coordinate `p` of a point in cell `c` lies in the slab on the side the
     // ray moves away from (direction sign `s`).
     let in_back_slab = |p: f32, c: i64, s: i64| {
-        let depth = if s > 0 { p - c as f32 * CELL_SIZE } else { (c + 1) as f32 * CELL_SIZE - p };
+        let depth = if s > 0 {
+            p - c as f32 * CELL_SIZE
+        } else {
+            (c + 1) as f32 * CELL_SIZE - p
+        };
         depth < WALL_THICKNESS
     };
     let mut t_enter = 0.0f32;
@@ -111,10 +131,16 @@ pub(crate) fn trace(
             return (t_enter <= max_t).then(|| hit(t_enter, x_face, (cx, cy)));
         }
         // Slabs behind the ray can only be met at the entry point (their end face).
-        if here & behind_x != 0 && entered_across_x != Some(true) && in_back_slab(ox + t_enter * rx, cx, sx) {
+        if here & behind_x != 0
+            && entered_across_x != Some(true)
+            && in_back_slab(ox + t_enter * rx, cx, sx)
+        {
             return (t_enter <= max_t).then(|| hit(t_enter, y_face, (cx, cy)));
         }
-        if here & behind_y != 0 && entered_across_x != Some(false) && in_back_slab(oy + t_enter * ry, cy, sy) {
+        if here & behind_y != 0
+            && entered_across_x != Some(false)
+            && in_back_slab(oy + t_enter * ry, cy, sy)
+        {
             return (t_enter <= max_t).then(|| hit(t_enter, x_face, (cx, cy)));
         }
         let t_exit = tmax_x.min(tmax_y);
@@ -124,7 +150,11 @@ pub(crate) fn trace(
             let t = plane.max(t_enter);
             if t <= t_exit {
                 // Entered across y already inside the slab: its end face.
-                let face = if plane >= t_enter || entered_across_x != Some(false) { x_face } else { y_face };
+                let face = if plane >= t_enter || entered_across_x != Some(false) {
+                    x_face
+                } else {
+                    y_face
+                };
                 best = Some((t, face));
             }
         }
@@ -132,14 +162,19 @@ pub(crate) fn trace(
             let plane = tmax_y - slab_y;
             let t = plane.max(t_enter);
             if t <= t_exit && best.is_none_or(|(b, _)| t < b) {
-                let face = if plane >= t_enter || entered_across_x != Some(true) { y_face } else { x_face };
+                let face = if plane >= t_enter || entered_across_x != Some(true) {
+                    y_face
+                } else {
+                    x_face
+                };
                 best = Some((t, face));
             }
         }
         if let Some((t, facing)) = best {
             return (t <= max_t).then(|| hit(t, facing, (cx, cy)));
         }
-        if !(t_exit <= max_t) {
+        // Also stops on NaN (non-finite camera).
+        if t_exit.is_nan() || t_exit > max_t {
             return None;
         }
         if tmax_x < tmax_y {
@@ -165,7 +200,13 @@ pub fn cast_ray(grid: &Grid, x: f32, y: f32, angle_deg: f32, max_dist: f32) -> f
     let h = grid.height as i64;
     let solid = |cx: i64, cy: i64| !grid.is_open(h - 1 - cy, cx);
     let steps = 2 * (grid.width + grid.height) + 4;
-    match trace(|cx, cy| sides_of(solid, cx, cy), (x, y), (cos, sin), max_dist, steps) {
+    match trace(
+        |cx, cy| sides_of(solid, cx, cy),
+        (x, y),
+        (cos, sin),
+        max_dist,
+        steps,
+    ) {
         Some(hit) => hit.t.min(max_dist),
         None => max_dist,
     }
