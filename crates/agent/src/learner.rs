@@ -224,9 +224,9 @@ pub struct Learner {
     cfg: AgentConfig,
     vs: nn::VarStore,
     net: Network,
-    /// α of (4-9), `loss_weights/alpha`.
+    /// α of (4-9), `loss_weights.alpha`.
     alpha: Option<Tensor>,
-    /// β_i of (4-9), `loss_weights/beta_<term>`.
+    /// β_i of (4-9), `loss_weights.beta_<term>`.
     betas: Vec<(AuxTerm, Tensor)>,
     opt: RmsProp,
     updates: u64,
@@ -288,7 +288,7 @@ impl Learner {
         &self.net
     }
 
-    /// The VarStore holding the network (at the root) and `loss_weights/*`.
+    /// The VarStore holding the network (at the root) and `loss_weights.*`.
     pub fn var_store(&self) -> &nn::VarStore {
         &self.vs
     }
@@ -506,7 +506,7 @@ impl Learner {
     fn checkpoint_tensors(&self) -> Vec<(String, Tensor)> {
         let mut all: Vec<(String, Tensor)> = self.vs.variables().into_iter().collect();
         all.extend(self.opt.state());
-        all.push(("meta/updates".into(), Tensor::from_slice(&[self.updates as i64])));
+        all.push(("meta.updates".into(), Tensor::from_slice(&[self.updates as i64])));
         all
     }
 
@@ -542,7 +542,7 @@ impl Learner {
             return Err(checkpoint::unexpected(path, &extra));
         }
         for (name, dst) in &targets {
-            if name == "meta/updates" {
+            if name == "meta.updates" {
                 self.updates = i64::try_from(&file[name].get(0))? as u64;
             } else {
                 checkpoint::assign(path, name, dst, &file[name])?;

@@ -63,6 +63,9 @@ mod net;
 mod rmsprop;
 mod vtrace;
 
+#[cfg(test)]
+mod tests;
+
 pub use config::{AgentConfig, AuxLambdas, AuxSet, NetSizes, RewardClipping, Weighting};
 pub use learner::{load_network, lr_at, AuxTerm, Batch, Learner, LossTerms, UpdateReport, POSITION_SCALE};
 pub use net::{parameter_count, CoreState, NetOutput, Network, StepOutput};

@@ -349,11 +349,11 @@ pub struct StepOutput {
     pub reward_logits: Option<Tensor>,
 }
 
-/// The whole IMPALA-LM (or plain IMPALA) network. Parameter names are stable:
-/// `encoder/section{0,1,2}/conv/{weight,bias}`, `encoder/section{i}/res{j}/conv{0,1}/…`,
-/// `encoder/linear/…`, `pose/lstm/{kernel,bias}`, `pose/position/{hidden,out}/…`, `pose/yaw/…`,
-/// `pose/reward/{hidden,out}/…`, `map/{hidden0,hidden1,out}/…`, `core/lstm/{kernel,bias}`,
-/// `heads/policy/…`, `heads/baseline/…`.
+/// The whole IMPALA-LM (or plain IMPALA) network. Parameter names are stable (tch joins path
+/// components with `.`): `encoder.section{0,1,2}.conv.{weight,bias}`,
+/// `encoder.section{i}.res{j}.conv{0,1}.…`, `encoder.linear.…`, `pose.lstm.{kernel,bias}`,
+/// `pose.position.{hidden,out}.…`, `pose.yaw.…`, `pose.reward.{hidden,out}.…`,
+/// `map.{hidden0,hidden1,out}.…`, `core.lstm.{kernel,bias}`, `heads.policy.…`, `heads.baseline.…`.
 ///
 /// Module existence: the pose LSTM and its three heads exist iff any of pose / consistency /
 /// reward is on; the map decoder iff map is on. The core input is `[encoder, one-hot previous

@@ -52,14 +52,14 @@ impl RmsProp {
         })
     }
 
-    /// Named optimiser state tensors (`optimizer/ms/<param>` and, with momentum,
-    /// `optimizer/mom/<param>`), for checkpoints.
+    /// Named optimiser state tensors (`optimizer.ms.<param>` and, with momentum,
+    /// `optimizer.mom.<param>`), for checkpoints.
     pub fn state(&self) -> Vec<(String, Tensor)> {
         let mut out = Vec::new();
         for (name, _, ms, mom) in &self.slots {
-            out.push((format!("optimizer/ms/{name}"), ms.shallow_clone()));
+            out.push((format!("optimizer.ms.{name}"), ms.shallow_clone()));
             if self.momentum > 0.0 {
-                out.push((format!("optimizer/mom/{name}"), mom.shallow_clone()));
+                out.push((format!("optimizer.mom.{name}"), mom.shallow_clone()));
             }
         }
         out

@@ -208,9 +208,11 @@ mod tests {
         let clips = VTraceClips { rho_bar: 3.7, c_bar: 1.0, rho_bar_pg: 2.2 };
         for &(t_len, b) in &[(1usize, 1usize), (5, 3), (17, 4)] {
             let mut g = Lcg(42 + t_len as u64);
-            // ρ spread log-uniformly over ~[0.08, 12]
+            // ρ spread log-uniformly over [0.08, 12] (golden-ratio sequence, so every range
+            // is hit: some ρ above ρ̄ = 3.7, between ρ̄_pg and ρ̄, and far below c̄ = 1)
+            let (lo, hi) = ((0.08f64).ln(), (12.0f64).ln());
             let log_rhos: Vec<Vec<f64>> = (0..t_len)
-                .map(|_| (0..b).map(|_| (0.08f64).ln() + g.next() * ((12.0f64).ln() - (0.08f64).ln())).collect())
+                .map(|t| (0..b).map(|j| lo + ((t * b + j) as f64 * 0.618_034 + 0.1).fract() * (hi - lo)).collect())
                 .collect();
             // per-batch discount levels, with episode ends (γ_t = 0) inside the trajectory
             let gammas: Vec<f64> = (0..b).map(|j| 0.9 + 0.03 * j as f64).collect();
@@ -222,7 +224,8 @@ mod tests {
             let bootstrap: Vec<f64> = (0..b).map(|_| g.next()).collect();
             let spread: Vec<f64> = log_rhos.iter().flatten().map(|l| l.exp()).collect();
             if t_len * b > 10 {
-                assert!(spread.iter().any(|&r| r > 3.7) && spread.iter().any(|&r| r < 0.2));
+                assert!(spread.iter().any(|&r| r > 3.7) && spread.iter().any(|&r| (2.2..3.7).contains(&r)));
+                assert!(spread.iter().any(|&r| r < 0.2));
             }
             let out = vtrace_from_importance_weights(
                 &to_t(&log_rhos),

@@ -1,0 +1,90 @@
+//! Learner-step and inference timings of the full IMPALA-LM network (Appendix A sizes) for the
+//! three layouts: fp32 NCHW (reference), channels-last, channels-last + bf16 encoder.
+//! `cargo bench -p agent --bench learner` (env `AGENT_BENCH_THREADS`, default 2;
+//! `AGENT_BENCH_DEVICE=cuda` to time on a GPU; `AGENT_BENCH_UPDATES`, default 3).
+
+use std::time::Instant;
+
+use agent::{set_torch_threads, AgentConfig, Batch, Learner};
+use tch::{Device, Kind, Tensor};
+
+const T1: i64 = 101;
+const B: i64 = 16;
+
+fn batch(cfg: &AgentConfig, learner: &Learner, device: Device) -> Batch {
+    tch::manual_seed(1);
+    let f = (Kind::Float, device);
+    let s2 = cfg.map_size * cfg.map_size;
+    Batch {
+        obs: Tensor::randint(256, [T1, B, cfg.obs_height, cfg.obs_width, 3], (Kind::Uint8, device)),
+        behaviour_logits: Tensor::randn([T1, B, cfg.num_actions], f),
+        actions: Tensor::randint(cfg.num_actions, [T1, B], (Kind::Int64, device)),
+        rewards: Tensor::randint(2, [T1, B], f),
+        dones: Tensor::rand([T1, B], f).lt(0.01),
+        positions: Some(Tensor::rand([T1, B, 3], f) * 1000.0),
+        yaw_bins: Some(Tensor::randint(12, [T1, B], (Kind::Int64, device))),
+        local_maps: Some(Tensor::randint(2, [T1, B, s2], f)),
+        level_ids: Some(Tensor::zeros([T1, B], (Kind::Int64, device))),
+        initial_state: learner.network().initial_state(B, device),
+    }
+}
+
+fn median(mut v: Vec<f64>) -> f64 {
+    v.sort_by(|a, b| a.partial_cmp(b).unwrap());
+    v[v.len() / 2]
+}
+
+fn main() -> Result<(), agent::AgentError> {
+    let threads: usize = std::env::var("AGENT_BENCH_THREADS").ok().and_then(|s| s.parse().ok()).unwrap_or(2);
+    let updates: usize = std::env::var("AGENT_BENCH_UPDATES").ok().and_then(|s| s.parse().ok()).unwrap_or(3);
+    let device = match std::env::var("AGENT_BENCH_DEVICE").as_deref() {
+        Ok("cuda") => Device::Cuda(0),
+        _ => Device::Cpu,
+    };
+    set_torch_threads(threads);
+    println!("agent learner bench: device {device:?}, {threads} torch threads, batch {B}×{T1}, {updates} timed updates");
+    println!("| layout | learner step (s, median) | inference B=1 (ms) | inference B=20 (ms) |");
+    println!("|---|---|---|---|");
+    for (name, channels_last, bf16) in
+        [("fp32 NCHW", false, false), ("fp32 channels-last", true, false), ("bf16 channels-last", true, true)]
+    {
+        let cfg = AgentConfig { channels_last, bf16, ..AgentConfig::default() };
+        tch::manual_seed(0);
+        let mut learner = Learner::new(&cfg, device)?;
+        let b = batch(&cfg, &learner, device);
+        learner.update(&b, 1e-4)?; // warm-up (oneDNN primitive creation)
+        let mut times = Vec::new();
+        for _ in 0..updates {
+            let t = Instant::now();
+            let r = learner.update(&b, 1e-4)?;
+            if device.is_cuda() {
+                tch::Cuda::synchronize(0);
+            }
+            times.push(t.elapsed().as_secs_f64());
+            assert!(r.total_loss.is_finite());
+        }
+        let net = learner.network();
+        let mut infer = |batch: i64, iters: usize| -> Result<f64, agent::AgentError> {
+            let obs = Tensor::randint(256, [batch, cfg.obs_height, cfg.obs_width, 3], (Kind::Uint8, device));
+            let a = Tensor::zeros([batch], (Kind::Int64, device));
+            let r = Tensor::zeros([batch], (Kind::Float, device));
+            let d = Tensor::zeros([batch], (Kind::Bool, device));
+            let mut state = net.initial_state(batch, device);
+            let mut ts = Vec::new();
+            for i in 0..iters + 3 {
+                let t = Instant::now();
+                let (out, s) = tch::no_grad(|| net.step(&obs, &a, &r, &d, &state))?;
+                let _ = i64::try_from(out.action.get(0))?; // forces completion
+                if i >= 3 {
+                    ts.push(t.elapsed().as_secs_f64() * 1e3);
+                }
+                state = s;
+            }
+            Ok(median(ts))
+        };
+        let i1 = infer(1, 50)?;
+        let i20 = infer(20, 20)?;
+        println!("| {name} | {:.2} | {:.2} | {:.2} |", median(times), i1, i20);
+    }
+    Ok(())
+}

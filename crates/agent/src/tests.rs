@@ -1,0 +1,444 @@
+//! Crate-level tests of the network and the learner: parameter count, step/unroll agreement,
+//! state resets, finite-difference gradient checks (f64, tiny sizes), each loss decreasing when
+//! trained alone, checkpoints and error paths.
+
+use tch::{nn, Device, Kind, Tensor};
+
+use crate::*;
+
+const T1: i64 = 5; // T+1
+const B: i64 = 3;
+
+/// Tiny tensors gain nothing from threads, and under load OpenMP spin-waits make them very slow.
+fn one_thread() {
+    tch::set_num_threads(1);
+}
+
+fn tiny_cfg(aux: AuxSet, weighting: Weighting) -> AgentConfig {
+    AgentConfig {
+        aux,
+        weighting,
+        num_actions: 4,
+        obs_height: 12,
+        obs_width: 16,
+        map_size: 3,
+        sizes: NetSizes {
+            channels: [2, 3, 3],
+            res_blocks: 2,
+            encoder_out: 8,
+            core_hidden: 6,
+            pose_hidden: 5,
+            position_hidden: 4,
+            reward_hidden: 4,
+            map_hidden: 4,
+            yaw_bins: 4,
+        },
+        ..AgentConfig::default()
+    }
+}
+
+/// A fixed random batch for `cfg` (seeded), with episode ends, level changes, positive rewards.
+fn batch(cfg: &AgentConfig, seed: i64, net: &Network) -> Batch {
+    tch::manual_seed(seed);
+    let opts = (Kind::Float, Device::Cpu);
+    let obs = Tensor::randint(256, [T1, B, cfg.obs_height, cfg.obs_width, 3], (Kind::Uint8, Device::Cpu));
+    let dones = Tensor::zeros([T1, B], (Kind::Bool, Device::Cpu));
+    let _ = dones.get(2).get(1).fill_(1);
+    let _ = dones.get(0).fill_(1);
+    let rewards = Tensor::randint(3, [T1, B], opts) - 0.5; // {−0.5, 0.5, 1.5}
+    let level_ids = Tensor::zeros([T1, B], (Kind::Int64, Device::Cpu));
+    let _ = level_ids.narrow(0, 3, 2).select(1, 2).fill_(7);
+    let s = &cfg.sizes;
+    let mut state = net.initial_state(B, Device::Cpu);
+    let rnd = |w: i64| Tensor::randn([B, w], (net.kind(), Device::Cpu)) * 0.3;
+    state.core_h = rnd(s.core_hidden);
+    state.core_c = rnd(s.core_hidden);
+    if state.pose.is_some() {
+        state.pose = Some((rnd(s.pose_hidden), rnd(s.pose_hidden)));
+    }
+    Batch {
+        obs,
+        behaviour_logits: Tensor::randn([T1, B, cfg.num_actions], opts),
+        actions: Tensor::randint(cfg.num_actions, [T1, B], (Kind::Int64, Device::Cpu)),
+        rewards,
+        dones,
+        positions: Some(Tensor::rand([T1, B, 3], opts) * 500.0 + 50.0),
+        yaw_bins: Some(Tensor::randint(s.yaw_bins, [T1, B], (Kind::Int64, Device::Cpu))),
+        local_maps: Some(Tensor::randint(2, [T1, B, cfg.map_size * cfg.map_size], opts)),
+        level_ids: Some(level_ids),
+        initial_state: state,
+    }
+}
+
+fn max_abs_diff(a: &Tensor, b: &Tensor) -> f64 {
+    f64::try_from((a - b).abs().max().to_kind(Kind::Double)).unwrap()
+}
+
+fn value(t: &Tensor) -> f64 {
+    f64::try_from(t.detach().to_kind(Kind::Double)).unwrap()
+}
+
+#[test]
+fn full_parameter_count() {
+    one_thread();
+    // Appendix A with single-bias LSTMs:
+    //   encoder convs 9,728 + 41,632 + 46,240 = 97,600; encoder linear 3456·256 + 256 = 884,992
+    //   pose LSTM (256+128)·512 + 512 = 197,120; position 16,512 + 387; yaw 1,548;
+    //   reward 8,256 + 130; map 65,792 + 69,632 + 102,800 = 238,224;
+    //   core LSTM (406+256)·1024 + 1024 = 678,912 (406 = 256 + 6 + 1 + 128 + 15);
+    //   policy 1,542; baseline 257                                   total 2,125,480.
+    // torch's two-bias LSTMs would add 512 + 1024 = 1,536 more.
+    let vs = nn::VarStore::new(Device::Cpu);
+    let net = Network::new(&vs.root(), &AgentConfig::default()).unwrap();
+    assert_eq!(net.parameter_count(), 2_125_480);
+    assert_eq!(parameter_count(&vs), 2_125_480);
+    // Plain IMPALA: encoder 982,592 + core (263+256)·1024 + 1024 + heads 1,799.
+    let vs = nn::VarStore::new(Device::Cpu);
+    let plain = Network::new(&vs.root(), &AgentConfig { aux: AuxSet::none(), ..Default::default() }).unwrap();
+    assert_eq!(plain.parameter_count(), 1_516_871);
+    // Stable names.
+    let names: Vec<String> = vs.variables().into_keys().collect();
+    for n in ["encoder.section0.conv.weight", "encoder.section2.res1.conv1.bias", "encoder.linear.weight", "core.lstm.kernel", "heads.policy.weight", "heads.baseline.bias"] {
+        assert!(names.iter().any(|x| x == n), "{n} missing in {names:?}");
+    }
+    // One full-size forward: shapes of every head.
+    let vs = nn::VarStore::new(Device::Cpu);
+    let cfg = AgentConfig::default();
+    let net = Network::new(&vs.root(), &cfg).unwrap();
+    let obs = Tensor::randint(256, [2, 72, 96, 3], (Kind::Uint8, Device::Cpu));
+    let z = Tensor::zeros([2], (Kind::Int64, Device::Cpu));
+    let (out, state) = tch::no_grad(|| {
+        net.step(&obs, &z, &z.to_kind(Kind::Float), &z.ones_like().to_kind(Kind::Bool), &net.initial_state(2, Device::Cpu))
+    })
+    .unwrap();
+    assert_eq!(out.policy_logits.size(), [2, 6]);
+    assert_eq!(out.baseline.size(), [2]);
+    assert_eq!(out.action.size(), [2]);
+    assert_eq!(out.position.unwrap().size(), [2, 3]);
+    assert_eq!(out.yaw_logits.unwrap().size(), [2, 12]);
+    assert_eq!(out.local_map.unwrap().size(), [2, 400]);
+    assert_eq!(out.reward_logits.unwrap().size(), [2, 2]);
+    assert_eq!(state.core_h.size(), [2, 256]);
+    assert_eq!(state.pose.unwrap().0.size(), [2, 128]);
+}
+
+fn tiny_learner(cfg: &AgentConfig, seed: i64) -> Learner {
+    tch::manual_seed(seed);
+    Learner::with_kind(cfg, Device::Cpu, Kind::Double).unwrap()
+}
+
+#[test]
+fn step_by_step_equals_unroll_and_done_resets_state() {
+    one_thread();
+    let cfg = tiny_cfg(AuxSet::all(), Weighting::Learned);
+    let learner = tiny_learner(&cfg, 3);
+    let net = learner.network();
+    let b = batch(&cfg, 11, net);
+    let out = net.unroll(&b.obs, &b.actions, &b.rewards, &b.dones, &b.initial_state).unwrap();
+    let mut state = b.initial_state.shallow_clone();
+    for t in 0..T1 {
+        let (o, s) = net.step(&b.obs.get(t), &b.actions.get(t), &b.rewards.get(t), &b.dones.get(t), &state).unwrap();
+        assert!(max_abs_diff(&o.policy_logits, &out.policy_logits.get(t)) < 1e-12);
+        assert!(max_abs_diff(&o.baseline, &out.baseline.get(t)) < 1e-12);
+        assert!(max_abs_diff(o.local_map.as_ref().unwrap(), &out.local_map.as_ref().unwrap().get(t)) < 1e-12);
+        assert!(max_abs_diff(o.position.as_ref().unwrap(), &out.position.as_ref().unwrap().get(t)) < 1e-12);
+        state = s;
+    }
+    assert!(max_abs_diff(&state.core_h, &out.final_state.core_h) < 1e-12);
+    // dones[0] is all true: the initial state must not matter at all.
+    let zero = net.initial_state(B, Device::Cpu);
+    let out0 = net.unroll(&b.obs, &b.actions, &b.rewards, &b.dones, &zero).unwrap();
+    assert!(max_abs_diff(&out0.policy_logits, &out.policy_logits) < 1e-12);
+    // Without the resets at step 0, the random initial state changes the outputs.
+    let not_done = b.dones.zeros_like();
+    let out1 = net.unroll(&b.obs, &b.actions, &b.rewards, &not_done, &b.initial_state).unwrap();
+    assert!(max_abs_diff(&out1.policy_logits.get(0), &out.policy_logits.get(0)) > 1e-6);
+    // Row 1 is reset at step 2: from there on it equals a fresh unroll of steps 2.. from zeros.
+    let tail = |x: &Tensor| x.narrow(0, 2, T1 - 2).narrow(1, 1, 1);
+    let fresh = net
+        .unroll(&tail(&b.obs), &tail(&b.actions), &tail(&b.rewards), &tail(&b.dones), &net.initial_state(1, Device::Cpu))
+        .unwrap();
+    assert!(max_abs_diff(&fresh.policy_logits, &tail(&out.policy_logits)) < 1e-12);
+    assert!(max_abs_diff(fresh.position.as_ref().unwrap(), &tail(out.position.as_ref().unwrap())) < 1e-12);
+}
+
+#[test]
+fn layouts_agree_with_the_fp32_reference() {
+    let cfg = tiny_cfg(AuxSet::all(), Weighting::Learned);
+    let build = |c: &AgentConfig| {
+        tch::manual_seed(5);
+        let vs = nn::VarStore::new(Device::Cpu);
+        let net = Network::new(&vs.root(), c).unwrap();
+        (vs, net)
+    };
+    let (_v0, reference) = build(&cfg);
+    let (_v1, cl) = build(&AgentConfig { channels_last: true, ..cfg.clone() });
+    let (_v2, bf) = build(&AgentConfig { channels_last: true, bf16: true, ..cfg.clone() });
+    let b = batch(&cfg, 2, &reference);
+    let run = |n: &Network| tch::no_grad(|| n.unroll(&b.obs, &b.actions, &b.rewards, &b.dones, &b.initial_state).unwrap());
+    let (r, c, f) = (run(&reference), run(&cl), run(&bf));
+    assert!(max_abs_diff(&r.policy_logits, &c.policy_logits) < 1e-5);
+    assert!(max_abs_diff(&r.baseline, &c.baseline) < 1e-5);
+    let scale = f64::try_from(r.policy_logits.abs().max().to_kind(Kind::Double)).unwrap().max(1e-3);
+    let d = max_abs_diff(&r.policy_logits, &f.policy_logits);
+    assert!(d < 0.05 * scale, "bf16 deviates by {d} (scale {scale})");
+    assert_eq!(f.policy_logits.kind(), Kind::Float);
+}
+
+/// Directional finite difference of `loss(θ)` along a random direction over `params`:
+/// returns (autograd Σ g·d, numeric (L(θ+εd) − L(θ−εd)) / 2ε).
+fn directional_check(params: &[Tensor], loss: &dyn Fn() -> Tensor) -> (f64, f64) {
+    let dirs: Vec<Tensor> = params.iter().map(|p| Tensor::randn_like(p)).collect();
+    for p in params {
+        p.shallow_clone().zero_grad();
+    }
+    loss().backward();
+    let mut analytic = 0.0;
+    for (p, d) in params.iter().zip(&dirs) {
+        let g = p.grad();
+        if g.defined() {
+            analytic += value(&(&g * d).sum(Kind::Double));
+        }
+    }
+    let eps = 1e-6;
+    let shift = |s: f64| {
+        tch::no_grad(|| {
+            for (p, d) in params.iter().zip(&dirs) {
+                let _ = p.shallow_clone().g_add_(&(d * s));
+            }
+        })
+    };
+    shift(eps);
+    let plus = tch::no_grad(|| value(&loss()));
+    shift(-2.0 * eps);
+    let minus = tch::no_grad(|| value(&loss()));
+    shift(eps);
+    (analytic, (plus - minus) / (2.0 * eps))
+}
+
+fn assert_close(name: &str, (a, n): (f64, f64)) {
+    assert!(a.abs() > 1e-8, "{name}: zero gradient, the check would be vacuous");
+    let rel = (a - n).abs() / a.abs().max(n.abs());
+    assert!(rel < 1e-5, "{name}: autograd {a} vs finite difference {n} (rel {rel})");
+}
+
+#[test]
+fn gradient_checks_for_every_loss() {
+    one_thread();
+    let cfg = tiny_cfg(AuxSet::all(), Weighting::Learned);
+    let learner = tiny_learner(&cfg, 7);
+    let b = batch(&cfg, 8, learner.network());
+    let net_params: Vec<Tensor> = learner.network().parameters().iter().map(|(_, t)| t.shallow_clone()).collect();
+    tch::manual_seed(99);
+    // IMPALA terms: V-trace targets are constants (no gradient), so hold them fixed here.
+    let fixed = learner.losses(&b).unwrap().vtrace;
+    let t = T1 - 1;
+    let net = learner.network();
+    let out = || net.unroll(&b.obs, &b.actions, &b.rewards, &b.dones, &b.initial_state).unwrap();
+    let actions = b.actions.narrow(0, 1, t);
+    assert_close(
+        "policy",
+        directional_check(&net_params, &|| {
+            losses::policy_gradient_loss(&out().policy_logits.narrow(0, 0, t), &actions, &fixed.pg_advantages, true)
+        }),
+    );
+    assert_close(
+        "baseline",
+        directional_check(&net_params, &|| losses::baseline_loss(&fixed.vs, &out().baseline.narrow(0, 0, t), true)),
+    );
+    assert_close("entropy", directional_check(&net_params, &|| losses::entropy_loss(&out().policy_logits, true)));
+    // Auxiliary terms through the learner's own loss assembly.
+    for term in AuxTerm::ALL {
+        let l = || learner.losses(&b).unwrap().aux.into_iter().find(|(x, _)| *x == term).unwrap().1;
+        assert_close(term.name(), directional_check(&net_params, &l));
+    }
+    // Learned weights α, β_i of (4-9) on the total loss.
+    let weights: Vec<Tensor> = learner
+        .var_store()
+        .variables()
+        .into_iter()
+        .filter(|(n, _)| n.starts_with("loss_weights."))
+        .map(|(_, t)| t)
+        .collect();
+    assert_eq!(weights.len(), 6);
+    assert_close("alpha/beta", directional_check(&weights, &|| learner.losses(&b).unwrap().total));
+}
+
+/// Trains one term alone (every other weight 0) and returns (first, last) value of that term.
+fn train_alone(term: &str) -> (f64, f64) {
+    const LR: f64 = 0.003;
+    let zero = AuxLambdas { position: 0.0, yaw: 0.0, consistency: 0.0, map: 0.0, reward: 0.0 };
+    let mut cfg = tiny_cfg(AuxSet::all(), Weighting::Fixed(zero));
+    cfg.policy_cost = 0.0;
+    cfg.baseline_cost = 0.0;
+    cfg.entropy_cost = 0.0;
+    match term {
+        "policy" => cfg.policy_cost = 1.0,
+        "baseline" => {
+            // γ = 0: the V-trace targets then do not bootstrap from the network itself. With
+            // γ = 0.99 the re-computed targets move with V (semi-gradient TD) and the measured
+            // loss on one fixed batch need not fall; the gradient itself is checked above.
+            cfg.baseline_cost = 1.0;
+            cfg.discount = 0.0;
+        }
+        "entropy" => cfg.entropy_cost = 1.0,
+        "position" => cfg.weighting = Weighting::Fixed(AuxLambdas { position: 1.0, ..zero }),
+        "yaw" => cfg.weighting = Weighting::Fixed(AuxLambdas { yaw: 1.0, ..zero }),
+        "consistency" => cfg.weighting = Weighting::Fixed(AuxLambdas { consistency: 1.0, ..zero }),
+        "map" => cfg.weighting = Weighting::Fixed(AuxLambdas { map: 1.0, ..zero }),
+        "reward" => cfg.weighting = Weighting::Fixed(AuxLambdas { reward: 1.0, ..zero }),
+        other => panic!("unknown term {other}"),
+    }
+    tch::manual_seed(21);
+    let mut learner = Learner::new(&cfg, Device::Cpu).unwrap();
+    let b = batch(&cfg, 22, learner.network());
+    let pick = |r: &UpdateReport| -> f64 {
+        r.metrics().into_iter().find(|(k, _)| k == &format!("losses/{term}")).unwrap().1
+    };
+    let first = pick(&learner.update(&b, LR).unwrap());
+    let mut last = first;
+    for _ in 0..30 {
+        last = pick(&learner.update(&b, LR).unwrap());
+    }
+    (first, last)
+}
+
+#[test]
+fn each_loss_decreases_when_trained_alone() {
+    one_thread();
+    for term in ["policy", "baseline", "entropy", "position", "yaw", "consistency", "map", "reward"] {
+        let (first, last) = train_alone(term);
+        assert!(last < first, "{term}: {first} → {last}");
+    }
+}
+
+#[test]
+fn learned_weights_are_trained() {
+    one_thread();
+    let cfg = tiny_cfg(AuxSet::all(), Weighting::Learned);
+    tch::manual_seed(4);
+    let mut learner = Learner::new(&cfg, Device::Cpu).unwrap();
+    let b = batch(&cfg, 5, learner.network());
+    learner.update(&b, 0.01).unwrap();
+    let r = learner.update(&b, 0.01).unwrap();
+    let a = r.alpha.unwrap();
+    assert!(a != 0.0);
+    assert_eq!(r.betas.len(), 5);
+    assert!((r.weight_impala - (-a).exp()).abs() < 1e-12);
+    for ((t, beta), (t2, w)) in r.betas.iter().zip(&r.weights) {
+        assert_eq!(t, t2);
+        assert!((w - (-beta).exp()).abs() < 1e-12);
+    }
+}
+
+#[test]
+fn checkpoint_round_trip_is_bit_exact_and_corruption_is_an_error() {
+    one_thread();
+    let cfg = tiny_cfg(AuxSet::all(), Weighting::Learned);
+    tch::manual_seed(1);
+    let mut a = Learner::new(&cfg, Device::Cpu).unwrap();
+    let b = batch(&cfg, 2, a.network());
+    a.update(&b, 0.01).unwrap();
+    a.update(&b, 0.01).unwrap();
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("ckpt.safetensors");
+    a.save(&path).unwrap();
+    tch::manual_seed(77);
+    let mut c = Learner::new(&cfg, Device::Cpu).unwrap();
+    c.load(&path).unwrap();
+    assert_eq!(c.updates(), 2);
+    let run = |l: &Learner| tch::no_grad(|| l.network().unroll(&b.obs, &b.actions, &b.rewards, &b.dones, &b.initial_state).unwrap());
+    let (oa, oc) = (run(&a), run(&c));
+    assert!(oa.policy_logits.equal(&oc.policy_logits));
+    assert!(oa.local_map.unwrap().equal(&oc.local_map.unwrap()));
+    // The optimiser state came back too: the next update is identical.
+    let ra = a.update(&b, 0.01).unwrap();
+    let rc = c.update(&b, 0.01).unwrap();
+    assert_eq!(ra, rc);
+    assert!(run(&a).policy_logits.equal(&run(&c).policy_logits));
+
+    // Inference copy: load_network and publish give the same outputs.
+    a.save(&path).unwrap();
+    let mut vs = nn::VarStore::new(Device::Cpu);
+    let inference = Network::new(&vs.root(), &cfg).unwrap();
+    load_network(&mut vs, &path).unwrap();
+    let o = tch::no_grad(|| inference.unroll(&b.obs, &b.actions, &b.rewards, &b.dones, &b.initial_state).unwrap());
+    assert!(o.policy_logits.equal(&run(&a).policy_logits));
+    let mut vs2 = nn::VarStore::new(Device::Cpu);
+    let inference2 = Network::new(&vs2.root(), &cfg).unwrap();
+    a.publish(&mut vs2).unwrap();
+    let o2 = tch::no_grad(|| inference2.unroll(&b.obs, &b.actions, &b.rewards, &b.dones, &b.initial_state).unwrap());
+    assert!(o2.policy_logits.equal(&o.policy_logits));
+
+    // Corruption: a flipped byte near the end (tensor data), a truncation, garbage.
+    let bytes = std::fs::read(&path).unwrap();
+    let bad = dir.path().join("bad.safetensors");
+    let mut flipped = bytes.clone();
+    let n = flipped.len();
+    flipped[n - 5] ^= 0x40;
+    std::fs::write(&bad, &flipped).unwrap();
+    let before = run(&c).policy_logits;
+    let e = c.load(&bad).unwrap_err();
+    assert!(e.to_string().contains("checksum"), "{e}");
+    assert!(run(&c).policy_logits.equal(&before), "a failed load must not change the learner");
+    std::fs::write(&bad, &bytes[..n / 2]).unwrap();
+    assert!(matches!(c.load(&bad), Err(AgentError::Checkpoint { .. })));
+    std::fs::write(&bad, b"not a checkpoint at all").unwrap();
+    assert!(matches!(c.load(&bad), Err(AgentError::Checkpoint { .. })));
+    assert!(matches!(c.load(dir.path().join("missing.safetensors")), Err(AgentError::Checkpoint { .. })));
+    // Another configuration: missing tensors.
+    let mut plain = Learner::new(&tiny_cfg(AuxSet::none(), Weighting::Learned), Device::Cpu).unwrap();
+    let e = plain.load(&path).unwrap_err();
+    assert!(e.to_string().contains("different configuration"), "{e}");
+}
+
+#[test]
+fn non_finite_loss_skips_the_update() {
+    one_thread();
+    let cfg = tiny_cfg(AuxSet::all(), Weighting::Learned);
+    tch::manual_seed(1);
+    let mut l = Learner::new(&cfg, Device::Cpu).unwrap();
+    let mut b = batch(&cfg, 2, l.network());
+    let _ = b.positions.as_mut().unwrap().get(1).get(1).fill_(f64::NAN);
+    let before: Vec<Tensor> = l.network().parameters().iter().map(|(_, t)| t.detach().copy()).collect();
+    let e = l.update(&b, 0.01).unwrap_err();
+    assert!(matches!(e, AgentError::NonFinite { .. }), "{e}");
+    for ((_, p), q) in l.network().parameters().iter().zip(&before) {
+        assert!(p.equal(q));
+    }
+    assert_eq!(l.updates(), 0);
+}
+
+#[test]
+fn bad_inputs_are_errors_naming_the_input() {
+    one_thread();
+    let cfg = tiny_cfg(AuxSet::all(), Weighting::Learned);
+    tch::manual_seed(1);
+    let mut l = Learner::new(&cfg, Device::Cpu).unwrap();
+    let net = l.network();
+    let s = net.initial_state(2, Device::Cpu);
+    let z = Tensor::zeros([2], (Kind::Int64, Device::Cpu));
+    let obs = Tensor::zeros([2, 12, 15, 3], (Kind::Uint8, Device::Cpu));
+    let e = net.step(&obs, &z, &z.to_kind(Kind::Float), &z.to_kind(Kind::Bool), &s).unwrap_err();
+    assert!(e.to_string().starts_with("obs"), "{e}");
+    let obs = Tensor::zeros([2, 12, 16, 3], (Kind::Uint8, Device::Cpu));
+    let e = net.step(&obs, &(z.ones_like() * 9), &z.to_kind(Kind::Float), &z.to_kind(Kind::Bool), &s).unwrap_err();
+    assert!(e.to_string().contains("prev_actions"), "{e}");
+    let e = net.step(&obs, &z, &z.to_kind(Kind::Float), &z.to_kind(Kind::Bool), &net.initial_state(3, Device::Cpu)).unwrap_err();
+    assert!(e.to_string().contains("initial core state"), "{e}");
+    let mut b = batch(&cfg, 1, l.network());
+    b.local_maps = None;
+    let e = l.update(&b, 0.01).unwrap_err();
+    assert!(e.to_string().contains("local_maps"), "{e}");
+    let bad_cfg = AgentConfig { discount: -0.1, ..cfg };
+    assert!(matches!(Learner::new(&bad_cfg, Device::Cpu), Err(AgentError::InvalidConfig { field: "discount", .. })));
+}
+
+#[test]
+fn learning_rate_anneals_linearly() {
+    one_thread();
+    assert_eq!(lr_at(0, 100, 0.5), 0.5);
+    assert!((lr_at(25, 100, 0.5) - 0.375).abs() < 1e-15);
+    assert_eq!(lr_at(100, 100, 0.5), 0.0);
+    assert_eq!(lr_at(250, 100, 0.5), 0.0);
+}
