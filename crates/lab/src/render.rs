@@ -59,6 +59,8 @@ const FIXED: f32 = 65536.0 / CELL_SIZE;
 const TEXELS_PER_UNIT: f32 = TEX_SIZE as f32 / CELL_SIZE;
 /// Pixels composed per SIMD step; the per-column arrays are padded to a multiple of it.
 const LANES: usize = 8;
+/// Floor-table entries hold the cell's light above this bit (the texture start below).
+const LIGHT_SHIFT: u32 = 23;
 
 /// Brightness of a face by its orientation, /256: a fixed "sun" so that the four
 /// directions differ and walls read as a 3-D scene.
@@ -105,7 +107,8 @@ struct CellTable {
     /// bits of the cell, for the column caster.
     sides: Vec<u8>,
     /// S·S entries: start of the cell's floor texture in `TextureSet::floors`
-    /// (floor index · TEX_STRIDE; 0 for solid cells, whose floor is never seen).
+    /// (floor index · TEX_STRIDE < 2^23; 0 for solid cells, whose floor is never seen)
+    /// | the cell's light (/256) << [`LIGHT_SHIFT`].
     floor_base: Vec<u32>,
     /// S·S entries: wall texture index of an open cell.
     walls: Vec<u8>,
@@ -131,7 +134,9 @@ impl CellTable {
             let theme = themes.get(grid.theme(h - 1 - cy, cx));
             let open = !solid(cx, cy);
             let floor = (theme.floor as usize % textures::FLOOR_NAMES.len()) * TEX_STRIDE;
-            self.floor_base.push(if open { floor as u32 } else { 0 });
+            let light = cell_light(cx, cy) << LIGHT_SHIFT;
+            self.floor_base
+                .push(if open { floor as u32 | light } else { 0 });
             self.walls
                 .push(theme.wall % textures::WALL_NAMES.len() as u8);
         }
@@ -353,7 +358,14 @@ impl Renderer {
             cols.r1[c] = ((y_bot - 0.5).ceil().max(0.0) as usize).min(h) as i32;
             // Texture rows per screen row, and the mip level that matches it.
             let dv = t / f * TEXELS_PER_UNIT;
-            let level = mip_level(dv);
+            // Across the face a column step moves t / (f·|r_n|) units, r_n the ray's component
+            // along the face normal (the ray's forward component is 1); the mip follows the
+            // geometric mean of both footprints, as on the floor.
+            let normal = match hit.facing {
+                Facing::East | Facing::West => ray.0,
+                Facing::North | Facing::South => ray.1,
+            };
+            let level = mip_level((dv * dv / normal.abs()).sqrt());
             let size = TEX_SIZE >> level;
             let frac = (hit.along / CELL_SIZE).rem_euclid(1.0);
             // Left-to-right on screen = increasing u on every face.
@@ -433,10 +445,10 @@ impl Renderer {
                     let cell = (((fy >> 16) & cmask) << shift) | ((fx >> 16) & cmask);
                     let u = (fx >> fr.ushift) & fr.umask;
                     let v = (fy >> fr.ushift) & fr.umask;
-                    let t = self.cells.floor_base[cell as usize] as i32
-                        + fr.off
-                        + ((v << fr.vshift) | u);
-                    tex.floors[t as usize]
+                    let entry = self.cells.floor_base[cell as usize];
+                    let base = (entry & ((1 << LIGHT_SHIFT) - 1)) as i32;
+                    let t = base + fr.off + ((v << fr.vshift) | u);
+                    shade(tex.floors[t as usize], entry >> LIGHT_SHIFT)
                 } else {
                     self.sky[r]
                 };
@@ -465,8 +477,16 @@ impl Renderer {
         let shift = _mm_cvtsi32_si128(self.cells.shift as i32);
         let cmask = _mm256_set1_epi32((1i32 << self.cells.shift) - 1);
         let lane = _mm256_setr_epi32(0, 1, 2, 3, 4, 5, 6, 7);
-        let rb_mask = _mm256_set1_epi32(0x00FF_00FF);
-        let g_mask = _mm256_set1_epi32(0x0000_FF00);
+        let base_mask = _mm256_set1_epi32((1 << LIGHT_SHIFT) - 1);
+        // `shade` on 8 texels at once (same integer ops).
+        let shade8 = |texel: __m256i, s: __m256i| {
+            let rb_mask = _mm256_set1_epi32(0x00FF_00FF);
+            let g_mask = _mm256_set1_epi32(0x0000_FF00);
+            let rb =
+                _mm256_srli_epi32::<8>(_mm256_mullo_epi32(_mm256_and_si256(texel, rb_mask), s));
+            let g = _mm256_srli_epi32::<8>(_mm256_mullo_epi32(_mm256_and_si256(texel, g_mask), s));
+            _mm256_or_si256(_mm256_and_si256(rb, rb_mask), _mm256_and_si256(g, g_mask))
+        };
         // Per 128-bit lane: bytes R,G,B of its 4 pixels first, then 4 spare bytes; the
         // permute then joins the two lanes' 12 bytes into 24 contiguous ones.
         let pack3 = _mm256_setr_epi8(
@@ -526,13 +546,15 @@ impl Renderer {
                         // The cell coordinates are monotone in c: if the first and last lane
                         // share a cell, all do, and one scalar load replaces the gather.
                         let first = _mm256_cvtsi256_si32(cell);
-                        let base = if first == _mm256_extract_epi32::<7>(cell) {
+                        let entry = if first == _mm256_extract_epi32::<7>(cell) {
                             // SAFETY: cell < S·S = floor_base.len() (both coordinates masked).
                             _mm256_set1_epi32(*floor_base.add(first as usize))
                         } else {
                             // SAFETY: as above, for every lane.
                             _mm256_i32gather_epi32::<4>(floor_base, cell)
                         };
+                        let light = _mm256_srli_epi32::<{ LIGHT_SHIFT as i32 }>(entry);
+                        let base = _mm256_and_si256(entry, base_mask);
                         let u = _mm256_and_si256(_mm256_srl_epi32(fx, ushift), umask);
                         let tv = _mm256_and_si256(_mm256_srl_epi32(fy, ushift), umask);
                         let t = _mm256_add_epi32(
@@ -540,7 +562,7 @@ impl Renderer {
                             _mm256_or_si256(_mm256_sll_epi32(tv, vshift), u),
                         );
                         // SAFETY: base is a floor texture's start and the offset lies inside its mip.
-                        px = _mm256_i32gather_epi32::<4>(floors, t);
+                        px = shade8(_mm256_i32gather_epi32::<4>(floors, t), light);
                     }
                     fx = _mm256_add_epi32(fx, dfx8);
                     fy = _mm256_add_epi32(fy, dfy8);
@@ -553,22 +575,7 @@ impl Renderer {
                     // SAFETY: for wall lanes, base + (v & vmask) lies inside the column's mip;
                     // other lanes are not loaded (mask).
                     let texel = _mm256_mask_i32gather_epi32::<4>(px, walls, t, wall);
-                    let s = ld(&cols.shade);
-                    let rb = _mm256_and_si256(
-                        _mm256_srli_epi32::<8>(_mm256_mullo_epi32(
-                            _mm256_and_si256(texel, rb_mask),
-                            s,
-                        )),
-                        rb_mask,
-                    );
-                    let g = _mm256_and_si256(
-                        _mm256_srli_epi32::<8>(_mm256_mullo_epi32(
-                            _mm256_and_si256(texel, g_mask),
-                            s,
-                        )),
-                        g_mask,
-                    );
-                    px = _mm256_blendv_epi8(px, _mm256_or_si256(rb, g), wall);
+                    px = _mm256_blendv_epi8(px, shade8(texel, ld(&cols.shade)), wall);
                 }
                 _mm256_storeu_si256(
                     cols.v.as_mut_ptr().add(c) as *mut __m256i,
