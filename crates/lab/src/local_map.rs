@@ -20,6 +20,25 @@ pub fn local_map(grid: &Grid, x: f32, y: f32, yaw_deg: f32, cfg: &LocalMapConfig
     debug_assert_eq!(out.len(), n * n);
     let u = cfg.units_per_pixel;
     let half = n as f32 / 2.0;
+    if !cfg.heading_up && n <= 256 {
+        // North-up: pixel columns are world columns and rows world rows, so look
+        // up each column's cell once (same sample points as the general path).
+        let mut cols = [0i64; 256]; // size ≤ 256 (validated)
+        for (c, col) in cols.iter_mut().take(n).enumerate() {
+            *col = grid.cell_at(x + (c as f32 + 0.5 - half) * u, y).1;
+        }
+        for (r, row) in out.chunks_exact_mut(n).enumerate() {
+            let cell_row = grid.cell_at(x, y + (half - r as f32 - 0.5) * u).0;
+            for (px, &col) in row.iter_mut().zip(&cols) {
+                *px = if grid.is_open(cell_row, col) {
+                    0.0
+                } else {
+                    1.0
+                };
+            }
+        }
+        return;
+    }
     // Map axes in world coordinates: `east` = image right, `north` = image up.
     let (east, north) = if cfg.heading_up {
         let yaw = yaw_deg.to_radians();
@@ -106,6 +125,35 @@ mod tests {
         expected.extend(["...................."; 4]); // row 3: "     "
         expected.extend(["####################"; 8]); // row 4 (wall), then outside
         assert_eq!(render(&cfg, 350.0, 150.0, 123.0), expected);
+    }
+
+    #[test]
+    fn fast_north_up_path_matches_the_literal_definition() {
+        let g = grid();
+        for (i, cfg) in [(20, 25.0), (7, 33.0), (16, 12.5)].into_iter().enumerate() {
+            let cfg = LocalMapConfig {
+                size: cfg.0,
+                units_per_pixel: cfg.1,
+                heading_up: false,
+            };
+            let n = cfg.size;
+            let mut out = vec![0.5; n * n];
+            for k in 0..50 {
+                let (x, y) = (
+                    13.7 * (k * 7 + i) as f32 % 700.0,
+                    9.1 * (k * 5 + i) as f32 % 500.0,
+                );
+                local_map(&g, x, y, 0.0, &cfg, &mut out);
+                for r in 0..n {
+                    for c in 0..n {
+                        let wx = x + (c as f32 + 0.5 - n as f32 / 2.0) * cfg.units_per_pixel;
+                        let wy = y + (n as f32 / 2.0 - r as f32 - 0.5) * cfg.units_per_pixel;
+                        let slow = if g.is_open_at(wx, wy) { 0.0 } else { 1.0 };
+                        assert_eq!(out[r * n + c], slow, "({x}, {y}) pixel ({r}, {c})");
+                    }
+                }
+            }
+        }
     }
 
     #[test]

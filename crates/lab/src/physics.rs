@@ -77,6 +77,8 @@ pub struct Player {
     pub on_ground: bool,
     /// The client's accumulated view yaw relative to spawn, kept in [0, 360).
     client_yaw: f32,
+    /// (cos, sin) of [`Player::yaw_deg`], refreshed only when the yaw changes.
+    axes: [f32; 2],
 }
 
 impl Player {
@@ -89,6 +91,7 @@ impl Player {
             velocity: [0.0; 3],
             on_ground: false,
             client_yaw: 0.0,
+            axes: [1.0, 0.0],
         }
     }
 
@@ -102,24 +105,33 @@ impl Player {
 
     /// Horizontal speed, units per engine second.
     pub fn speed(&self) -> f32 {
-        self.velocity[0].hypot(self.velocity[1])
+        (self.velocity[0] * self.velocity[0] + self.velocity[1] * self.velocity[1]).sqrt()
+    }
+
+    /// Sets the client yaw (degrees, any value; wrapped into [0, 360)).
+    pub fn set_yaw(&mut self, yaw_deg: f32) {
+        self.client_yaw = yaw_deg.rem_euclid(360.0);
+        let (sin, cos) = self.yaw_deg().to_radians().sin_cos();
+        self.axes = [cos, sin];
     }
 
     /// One engine frame of `PmoveSingle` (ENV_SPEC §9, steps 1–6).
     pub fn frame(&mut self, grid: &Grid, cmd: MoveCommand) {
         // §9.1: the new yaw applies before moving.
-        self.client_yaw = (self.client_yaw + cmd.turn_degrees).rem_euclid(360.0);
-        let yaw = self.yaw_deg().to_radians();
+        if cmd.turn_degrees != 0.0 {
+            self.set_yaw(self.client_yaw + cmd.turn_degrees);
+        }
         // §9.2: forward = (cos, sin, 0), right = (sin, −cos, 0).
-        let forward = [yaw.cos(), yaw.sin()];
-        let right = [yaw.sin(), -yaw.cos()];
+        let [cos, sin] = self.axes;
+        let forward = [cos, sin];
+        let right = [sin, -cos];
         self.friction();
         // §9.4 `PM_CmdScale`: a single ±127 key gives wishspeed = g_speed exactly.
         let wish = [
             forward[0] * cmd.forward + right[0] * cmd.right,
             forward[1] * cmd.forward + right[1] * cmd.right,
         ];
-        let len = wish[0].hypot(wish[1]);
+        let len = (wish[0] * wish[0] + wish[1] * wish[1]).sqrt();
         if len > 0.0 {
             let max = cmd.forward.abs().max(cmd.right.abs());
             let scale = MAX_SPEED * max / (MOVE_SCALE * len);
@@ -238,6 +250,10 @@ pub fn origin_blocked(grid: &Grid, x: f32, y: f32) -> bool {
     let b0 = ((y - CLEARANCE) / CELL_SIZE).floor() as i64;
     let b1 = ((y + CLEARANCE) / CELL_SIZE).floor() as i64;
     let h = grid.height as i64;
+    if c0 == c1 && b0 == b1 {
+        // The box (with clearance) lies within one cell: the common case.
+        return !grid.is_open(h - 1 - b0, c0);
+    }
     for band in b0..=b1 {
         let (ylo, yhi) = (band as f32 * CELL_SIZE, (band + 1) as f32 * CELL_SIZE);
         if !(y + CLEARANCE > ylo && y - CLEARANCE < yhi) {
@@ -486,7 +502,7 @@ mod tests {
         let g = grid();
         let mut p = landed(150.0, 600.0 - CLEARANCE);
         // Face 45° north-east into the north wall of the corridor.
-        p.client_yaw = 45.0;
+        p.set_yaw(45.0);
         for _ in 0..30 {
             p.frame(&g, FORWARD);
         }
