@@ -13,3 +13,16 @@ fi
 if ! .venv/bin/python -c 'import labmaze' 2>/dev/null; then
   .venv/bin/pip install --quiet --disable-pip-version-check labmaze==1.0.6
 fi
+# The play page's browser test (crates/play/browser-test): Debian's chromium, driven by
+# playwright-core from npm (it never downloads a browser of its own).
+if [ "$(id -u)" = 0 ]; then
+  missing=""
+  [ -x /usr/bin/chromium ] || missing="chromium"
+  command -v npm >/dev/null || missing="$missing nodejs npm"
+  if [ -n "$missing" ]; then
+    apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq $missing
+  fi
+fi
+if [ ! -d crates/play/browser-test/node_modules ]; then
+  (cd crates/play/browser-test && PLAYWRIGHT_SKIP_BROWSER_DOWNLOAD=1 npm ci --no-audit --no-fund --silent)
+fi
