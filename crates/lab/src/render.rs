@@ -8,7 +8,9 @@
 //! the floor (z = 1, cast per row with 16.16 fixed-point coordinates) and the wall
 //! strips, 8 pixels at a time with AVX2 where the build has it, a scalar loop with the
 //! same integer arithmetic (and bytes) otherwise; (3) apples are drawn far-to-near as
-//! camera-facing alpha-masked sprites, depth-tested per column. Pinhole camera: 90°
+//! camera-facing alpha-masked sprites, depth-tested per column. Light: walls by
+//! facing (a fixed sun) × a per-cell value, floors by the per-cell value (lit cells in
+//! DMLab's checkerboard brighter, ENV_SPEC §3). Theme texture indices are taken modulo 20. Pinhole camera: 90°
 //! horizontal FOV and square pixels, so the focal length is f = W/2 pixels and
 //! fov_y = 2·atan(H/W) (73.74° at 96 × 72). Walls, 100 high, stand 1 unit inside
 //! their open cell, where DMLab's slabs are (ENV_SPEC §3).
@@ -367,7 +369,8 @@ impl Renderer {
             };
             let level = mip_level((dv * dv / normal.abs()).sqrt());
             let size = TEX_SIZE >> level;
-            let frac = (hit.along / CELL_SIZE).rem_euclid(1.0);
+            let cells_along = hit.along / CELL_SIZE;
+            let frac = cells_along - cells_along.floor();
             // Left-to-right on screen = increasing u on every face.
             let frac = match hit.facing {
                 Facing::East | Facing::South => frac,
@@ -972,6 +975,48 @@ mod tests {
                 r.render_with(&grid, &themes, &cam, &sprites, &mut b, false);
                 assert!(a == b, "{w}×{h} view {i}: SIMD and scalar differ");
             }
+        }
+    }
+
+    #[test]
+    fn the_floor_never_shows_a_solid_cell() {
+        // Solid cells' floor entries have light 0, so a floor sample from one would be
+        // pure black; no texture or light produces (0, 0, 0) otherwise.
+        let params = maze::MazeParams {
+            random_seed: 3,
+            max_variations: 5,
+            ..Default::default()
+        };
+        let m = maze::generate(&params).unwrap();
+        let grid = Grid::from_maze(&m);
+        let mut themes = Themes::all_default();
+        for (i, t) in themes.0.iter_mut().enumerate() {
+            *t = Theme {
+                floor: (i * 7 % 20) as u8,
+                wall: (i * 3 % 20) as u8,
+            };
+        }
+        let (w, h) = (96, 72);
+        let mut r = Renderer::new(w, h);
+        let mut img = vec![0u8; w * h * 3];
+        let open: Vec<(usize, usize)> = (0..m.height)
+            .flat_map(|row| (0..m.width).map(move |col| (row, col)))
+            .filter(|&(row, col)| grid.is_open(row as i64, col as i64))
+            .collect();
+        for (i, &(row, col)) in open.iter().enumerate() {
+            let (x, y) = grid.cell_centre(row, col);
+            let off = (i % 7) as f32 * 10.0 - 30.0;
+            let cam = Camera {
+                x: x + off,
+                y: y - off,
+                z: EYE,
+                yaw_deg: i as f32 * 47.0,
+            };
+            r.render(&grid, &themes, &cam, &[], &mut img);
+            assert!(
+                img.chunks(3).all(|p| p != [0, 0, 0]),
+                "black pixel from cell ({row}, {col})"
+            );
         }
     }
 
