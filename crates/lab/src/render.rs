@@ -8,12 +8,14 @@
 //! the floor (z = 1, cast per row with 16.16 fixed-point coordinates) and the wall
 //! strips, 8 pixels at a time with AVX2 where the build has it, a scalar loop with the
 //! same integer arithmetic (and bytes) otherwise; (3) apples are drawn far-to-near as
-//! camera-facing alpha-masked sprites, depth-tested per column. Light: walls by
-//! facing (a fixed sun) × a per-cell value, floors by the per-cell value (lit cells in
-//! DMLab's checkerboard brighter, ENV_SPEC §3). Theme texture indices are taken modulo 20. Pinhole camera: 90°
-//! horizontal FOV and square pixels, so the focal length is f = W/2 pixels and
-//! fov_y = 2·atan(H/W) (73.74° at 96 × 72). Walls, 100 high, stand 1 unit inside
-//! their open cell, where DMLab's slabs are (ENV_SPEC §3).
+//! camera-facing alpha-masked sprites, depth-tested per column.
+//!
+//! Pinhole camera: 90° horizontal FOV and square pixels, so the focal length is
+//! f = W/2 pixels and fov_y = 2·atan(H/W) (73.74° at 96 × 72). Walls, 100 high, stand
+//! 1 unit inside their open cell, where DMLab's slabs are (ENV_SPEC §3). Light: walls
+//! by facing (a fixed sun) × a per-cell value, floors by the per-cell value (cells of
+//! DMLab's checkerboard of point lights brighter, ENV_SPEC §3). Theme texture indices
+//! are taken modulo 20.
 
 mod ray;
 
