@@ -5,7 +5,7 @@
 
 use crate::geometry::{Grid, CELL_SIZE};
 
-/// Thickness of a wall slab inside its open cell (ENV_SPEC §3, [TLE]).
+/// Thickness of a wall slab inside its open cell (ENV_SPEC §3, source tag TLE).
 pub const WALL_THICKNESS: f32 = 1.0;
 
 /// Which way a hit face looks (its outward normal).
