@@ -101,7 +101,7 @@ impl Grid {
     }
 }
 
-/// Floor and wall texture of one theme (indices into `textures::FLOORS` / `textures::WALLS`).
+/// Floor and wall texture of one theme (indices into `textures::FLOOR_NAMES` / `textures::WALL_NAMES`).
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub struct Theme {
     /// Index into the 20 MISHMASH floor textures.
