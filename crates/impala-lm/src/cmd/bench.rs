@@ -57,6 +57,11 @@ struct LabRun {
     agent_steps: u64,
     rendered_frames_per_s: f64,
     env_frames_per_s: f64,
+    /// CPU time of all the process's threads during the run (Linux; null elsewhere):
+    /// on a shared, busy machine frames per CPU-second is the per-core speed.
+    cpu_seconds: Option<f64>,
+    rendered_frames_per_cpu_s: Option<f64>,
+    env_frames_per_cpu_s: Option<f64>,
     wall_violations: u64,
 }
 
@@ -65,7 +70,27 @@ struct PhysicsRun {
     seconds: f64,
     env_frames: u64,
     env_frames_per_s: f64,
+    cpu_seconds: Option<f64>,
+    env_frames_per_cpu_s: Option<f64>,
     wall_violations: u64,
+}
+
+/// CPU time used so far by this thread, from `/proc/thread-self/schedstat`.
+fn thread_cpu_seconds() -> Option<f64> {
+    let stat = std::fs::read_to_string("/proc/thread-self/schedstat").ok()?;
+    Some(stat.split_whitespace().next()?.parse::<u64>().ok()? as f64 * 1e-9)
+}
+
+/// CPU time used so far by all threads of this process, from
+/// `/proc/self/task/*/schedstat` (nanoseconds on CPU); `None` where unavailable.
+/// Valid for intervals in which no thread exits.
+fn process_cpu_seconds() -> Option<f64> {
+    let mut ns = 0u64;
+    for task in std::fs::read_dir("/proc/self/task").ok()? {
+        let stat = std::fs::read_to_string(task.ok()?.path().join("schedstat")).ok()?;
+        ns += stat.split_whitespace().next()?.parse::<u64>().ok()?;
+    }
+    Some(ns as f64 * 1e-9)
 }
 
 #[derive(serde::Serialize)]
@@ -114,20 +139,25 @@ fn bench_lab(args: LabBenchArgs) -> anyhow::Result<()> {
         while warm.elapsed() < budget.mul_f64(0.1).min(Duration::from_secs(1)) {
             step(&mut lab, &mut buf)?;
         }
-        let (start, mut steps) = (Instant::now(), 0u64);
+        let (start, cpu0, mut steps) = (Instant::now(), process_cpu_seconds(), 0u64);
         while start.elapsed() < budget {
             step(&mut lab, &mut buf)?;
             steps += 1;
         }
         let seconds = start.elapsed().as_secs_f64();
+        let cpu_seconds = cpu0.zip(process_cpu_seconds()).map(|(a, b)| b - a);
         let rendered = steps * worlds as u64;
+        let env = rendered * task.action_repeat as u64;
         runs.push(LabRun {
             threads: lab.threads(),
             worlds,
             seconds,
             agent_steps: rendered,
             rendered_frames_per_s: rendered as f64 / seconds,
-            env_frames_per_s: (rendered * task.action_repeat as u64) as f64 / seconds,
+            env_frames_per_s: env as f64 / seconds,
+            cpu_seconds,
+            rendered_frames_per_cpu_s: cpu_seconds.map(|c| rendered as f64 / c),
+            env_frames_per_cpu_s: cpu_seconds.map(|c| env as f64 / c),
             wall_violations: lab.wall_violations(),
         });
     }
@@ -147,16 +177,28 @@ fn bench_lab(args: LabBenchArgs) -> anyhow::Result<()> {
             "lab `{}` at {}×{}, action repeat {}, random actions",
             report.task, report.width, report.height, report.action_repeat
         );
+        let per_cpu = |v: Option<f64>| v.map_or("n/a".to_string(), |v| format!("{v:.0}"));
         for r in &report.runs {
             println!(
-                "threads {:>3} ({:>3} worlds): {:>10.0} rendered frames/s, {:>10.0} env frames/s, wall violations {}",
-                r.threads, r.worlds, r.rendered_frames_per_s, r.env_frames_per_s, r.wall_violations
+                "threads {:>3} ({:>3} worlds): {:>8.0} rendered frames/s, {:>8.0} env frames/s \
+                 (per CPU-second: {} rendered, {} env), wall violations {}",
+                r.threads,
+                r.worlds,
+                r.rendered_frames_per_s,
+                r.env_frames_per_s,
+                per_cpu(r.rendered_frames_per_cpu_s),
+                per_cpu(r.env_frames_per_cpu_s),
+                r.wall_violations
             );
         }
         let p = &report.physics_only;
         println!(
-            "physics only, 1 thread: {:>10.0} env frames/s over {} frames, wall violations {}",
-            p.env_frames_per_s, p.env_frames, p.wall_violations
+            "physics only, 1 thread, no rendering: {:.0} env frames/s (per CPU-second: {}) \
+             over {} frames, wall violations {}",
+            p.env_frames_per_s,
+            per_cpu(p.env_frames_per_cpu_s),
+            p.env_frames,
+            p.wall_violations
         );
     }
     let violations: u64 =
@@ -173,7 +215,7 @@ fn physics_only(task: &lab::TaskConfig, seed: u64, budget: Duration) -> anyhow::
         .map(|i| World::new(task, lab::vec_env::world_seed(seed, i)))
         .collect::<Result<Vec<_>, _>>()?;
     let mut rng = rand_pcg::Pcg64::seed_from_u64(seed);
-    let (start, mut frames) = (Instant::now(), 0u64);
+    let (start, cpu0, mut frames) = (Instant::now(), thread_cpu_seconds(), 0u64);
     while start.elapsed() < budget {
         for _ in 0..64 {
             for w in &mut worlds {
@@ -182,10 +224,13 @@ fn physics_only(task: &lab::TaskConfig, seed: u64, budget: Duration) -> anyhow::
         }
     }
     let seconds = start.elapsed().as_secs_f64();
+    let cpu_seconds = cpu0.zip(thread_cpu_seconds()).map(|(a, b)| b - a);
     Ok(PhysicsRun {
         seconds,
         env_frames: frames,
         env_frames_per_s: frames as f64 / seconds,
+        cpu_seconds,
+        env_frames_per_cpu_s: cpu_seconds.map(|c| frames as f64 / c),
         wall_violations: worlds.iter().map(World::wall_violations).sum(),
     })
 }
