@@ -173,6 +173,7 @@ mod tests {
         // Facing east (yaw 0): image up = east, image right = south, i.e. the
         // north-up image rotated 90° anticlockwise: h[r][c] = n[c][7 − r].
         let h = render(&heading, 300.0, 200.0, 0.0);
+        #[allow(clippy::needless_range_loop)] // r and c index two images symmetrically
         for r in 0..8 {
             for c in 0..8 {
                 assert_eq!(h[r].as_bytes()[c], n[c].as_bytes()[7 - r], "({r}, {c})");

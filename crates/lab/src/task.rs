@@ -158,6 +158,8 @@ fn check<T: PartialOrd + std::fmt::Display>(
     Ok(())
 }
 
+// `usize::is_multiple_of` needs Rust 1.87; the workspace's rust-version is 1.85.
+#[allow(clippy::manual_is_multiple_of)]
 fn odd(field: &'static str, value: usize, lo: usize, hi: usize) -> Result<(), LabError> {
     if value % 2 == 0 || value < lo || value > hi {
         return Err(LabError::InvalidField {

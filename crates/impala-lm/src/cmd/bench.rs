@@ -131,7 +131,9 @@ fn bench_lab(args: LabBenchArgs) -> anyhow::Result<()> {
         let mut rng = rand_pcg::Pcg64::seed_from_u64(args.seed);
         let mut actions = vec![0i64; worlds];
         let mut step = |lab: &mut VecLab, buf: &mut lab::VecBuffers| -> anyhow::Result<()> {
-            actions.iter_mut().for_each(|a| *a = rng.gen_range(0..lab::NUM_ACTIONS as i64));
+            actions
+                .iter_mut()
+                .for_each(|a| *a = rng.gen_range(0..lab::NUM_ACTIONS as i64));
             Ok(lab.step(&actions, buf)?)
         };
         // Warm-up: caches, thread start, first levels.
@@ -201,8 +203,8 @@ fn bench_lab(args: LabBenchArgs) -> anyhow::Result<()> {
             p.wall_violations
         );
     }
-    let violations: u64 =
-        report.runs.iter().map(|r| r.wall_violations).sum::<u64>() + report.physics_only.wall_violations;
+    let violations: u64 = report.runs.iter().map(|r| r.wall_violations).sum::<u64>()
+        + report.physics_only.wall_violations;
     if violations > 0 {
         bail!("{violations} frames ended with the player inside a wall: a physics bug");
     }
@@ -219,7 +221,9 @@ fn physics_only(task: &lab::TaskConfig, seed: u64, budget: Duration) -> anyhow::
     while start.elapsed() < budget {
         for _ in 0..64 {
             for w in &mut worlds {
-                frames += w.step(Action::ALL[rng.gen_range(0..lab::NUM_ACTIONS)]).frames as u64;
+                frames += w
+                    .step(Action::ALL[rng.gen_range(0..lab::NUM_ACTIONS)])
+                    .frames as u64;
             }
         }
     }

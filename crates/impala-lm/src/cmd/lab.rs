@@ -63,7 +63,12 @@ pub struct ReplayArgs {
     world: WorldArgs,
     /// Action indices, comma separated (0 forward, 1 backward, 2 strafe left,
     /// 3 strafe right, 4 look left, 5 look right).
-    #[arg(long, value_delimiter = ',', allow_negative_numbers = true, conflicts_with = "actions_file")]
+    #[arg(
+        long,
+        value_delimiter = ',',
+        allow_negative_numbers = true,
+        conflicts_with = "actions_file"
+    )]
     actions: Vec<i64>,
     /// A file of action indices separated by commas, spaces or newlines.
     #[arg(long)]
@@ -140,7 +145,10 @@ fn read_actions_file(path: &Path) -> anyhow::Result<Vec<i64>> {
         .filter(|s| !s.is_empty())
         .map(|s| {
             s.parse::<i64>().with_context(|| {
-                format!("--actions-file {}: `{s}` is not an action index (0..=5)", path.display())
+                format!(
+                    "--actions-file {}: `{s}` is not an action index (0..=5)",
+                    path.display()
+                )
             })
         })
         .collect()
