@@ -27,6 +27,10 @@ enum Command {
     Bench(cmd::bench::BenchCommand),
     /// Draw the chapter-5 figures and tables of an experiment directory.
     Report(cmd::report::Args),
+    /// Train one agent (default: Stage 1 with the thesis settings into runs/stage1).
+    Train(cmd::train::TrainArgs),
+    /// Train the four-stage curriculum of thesis Table 5-1.
+    Curriculum(cmd::curriculum::Args),
 }
 
 fn main() -> ExitCode {
@@ -43,6 +47,8 @@ fn main() -> ExitCode {
         Command::Lab(command) => cmd::lab::run(command),
         Command::Bench(command) => cmd::bench::run(command),
         Command::Report(args) => cmd::report::run(args),
+        Command::Train(args) => cmd::train::run(args),
+        Command::Curriculum(args) => cmd::curriculum::run(args),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

@@ -84,3 +84,28 @@ pub fn bench_train(
         mean_policy_lag: o.mean_policy_lag,
     })
 }
+
+/// Returns of `episodes` episodes of a uniformly random policy on `task` (the baseline a
+/// learning curve must rise above), played by `worlds` worlds seeded from `seed`.
+pub fn random_policy_returns(task: &lab::TaskConfig, worlds: usize, episodes: usize, seed: u64) -> Result<Vec<f64>, TrainError> {
+    use rand::{Rng, SeedableRng};
+    let lab_err = |e: lab::LabError| TrainError::Task { task: task.name.clone(), message: e.to_string() };
+    let mut lab = lab::VecLab::new(task, seed, worlds, 0).map_err(lab_err)?;
+    let mut buf = lab.buffers();
+    lab.observe(&mut buf).map_err(lab_err)?;
+    let mut rng = rand_pcg::Pcg64::seed_from_u64(seed);
+    let mut actions = vec![0i64; worlds];
+    let mut returns = Vec::with_capacity(episodes);
+    while returns.len() < episodes {
+        for a in actions.iter_mut() {
+            *a = rng.gen_range(0..lab::NUM_ACTIONS as i64);
+        }
+        lab.step(&actions, &mut buf).map_err(lab_err)?;
+        for (i, &done) in buf.dones.iter().enumerate() {
+            if done && returns.len() < episodes {
+                returns.push(f64::from(buf.episode_returns[i]));
+            }
+        }
+    }
+    Ok(returns)
+}

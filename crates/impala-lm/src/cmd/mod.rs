@@ -1,6 +1,8 @@
 //! One module per subcommand.
 
 pub mod bench;
+pub mod curriculum;
 pub mod lab;
 pub mod maze;
 pub mod report;
+pub mod train;
