@@ -44,7 +44,7 @@ fn invalid_values_are_rejected_before_anything_starts() {
     let out = dir.path().join("run");
     let cases: [(&[&str], &[&str]); 4] = [
         (&["--set", "hyper.discount=1.5"], &["hyper.discount", "0 <= x <= 1"]),
-        (&["--actors", "0"], &["actors", "1 ..= 1024"]),
+        (&["--set", "actors=0"], &["actors", "1 ..= 1024"]),
         (&["--weights", "sometimes"], &["weights", "sometimes"]),
         (&["--set", "hyper.lr=3"], &["unknown config field", "hyper.learning_rate"]),
     ];
@@ -147,5 +147,5 @@ fn curriculum_runs_four_stages_each_from_the_previous_network() {
     let o = bin().arg("curriculum").args(&flags).arg("--out").arg(&root).output().unwrap();
     let err = String::from_utf8_lossy(&o.stderr);
     assert!(o.status.success(), "{err}");
-    assert_eq!(err.matches("already finished").count(), 4, "{err}");
+    assert_eq!(err.matches(": already finished").count(), 4, "{err}");
 }
