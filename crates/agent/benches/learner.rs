@@ -16,7 +16,11 @@ fn batch(cfg: &AgentConfig, learner: &Learner, device: Device) -> Batch {
     let f = (Kind::Float, device);
     let s2 = cfg.map_size * cfg.map_size;
     Batch {
-        obs: Tensor::randint(256, [T1, B, cfg.obs_height, cfg.obs_width, 3], (Kind::Uint8, device)),
+        obs: Tensor::randint(
+            256,
+            [T1, B, cfg.obs_height, cfg.obs_width, 3],
+            (Kind::Uint8, device),
+        ),
         behaviour_logits: Tensor::randn([T1, B, cfg.num_actions], f),
         actions: Tensor::randint(cfg.num_actions, [T1, B], (Kind::Int64, device)),
         rewards: Tensor::randint(2, [T1, B], f),
@@ -35,8 +39,14 @@ fn median(mut v: Vec<f64>) -> f64 {
 }
 
 fn main() -> Result<(), agent::AgentError> {
-    let threads: usize = std::env::var("AGENT_BENCH_THREADS").ok().and_then(|s| s.parse().ok()).unwrap_or(2);
-    let updates: usize = std::env::var("AGENT_BENCH_UPDATES").ok().and_then(|s| s.parse().ok()).unwrap_or(3);
+    let threads: usize = std::env::var("AGENT_BENCH_THREADS")
+        .ok()
+        .and_then(|s| s.parse().ok())
+        .unwrap_or(2);
+    let updates: usize = std::env::var("AGENT_BENCH_UPDATES")
+        .ok()
+        .and_then(|s| s.parse().ok())
+        .unwrap_or(3);
     let device = match std::env::var("AGENT_BENCH_DEVICE").as_deref() {
         Ok("cuda") => Device::Cuda(0),
         _ => Device::Cpu,
@@ -45,10 +55,16 @@ fn main() -> Result<(), agent::AgentError> {
     println!("agent learner bench: device {device:?}, {threads} torch threads, batch {B}×{T1}, {updates} timed updates");
     println!("| layout | learner step (s, median) | inference B=1 (ms) | inference B=20 (ms) |");
     println!("|---|---|---|---|");
-    for (name, channels_last, bf16) in
-        [("fp32 NCHW", false, false), ("fp32 channels-last", true, false), ("bf16 channels-last", true, true)]
-    {
-        let cfg = AgentConfig { channels_last, bf16, ..AgentConfig::default() };
+    for (name, channels_last, bf16) in [
+        ("fp32 NCHW", false, false),
+        ("fp32 channels-last", true, false),
+        ("bf16 channels-last", true, true),
+    ] {
+        let cfg = AgentConfig {
+            channels_last,
+            bf16,
+            ..AgentConfig::default()
+        };
         tch::manual_seed(0);
         let mut learner = Learner::new(&cfg, device)?;
         let b = batch(&cfg, &learner, device);
@@ -64,8 +80,12 @@ fn main() -> Result<(), agent::AgentError> {
             assert!(r.total_loss.is_finite());
         }
         let net = learner.network();
-        let mut infer = |batch: i64, iters: usize| -> Result<f64, agent::AgentError> {
-            let obs = Tensor::randint(256, [batch, cfg.obs_height, cfg.obs_width, 3], (Kind::Uint8, device));
+        let infer = |batch: i64, iters: usize| -> Result<f64, agent::AgentError> {
+            let obs = Tensor::randint(
+                256,
+                [batch, cfg.obs_height, cfg.obs_width, 3],
+                (Kind::Uint8, device),
+            );
             let a = Tensor::zeros([batch], (Kind::Int64, device));
             let r = Tensor::zeros([batch], (Kind::Float, device));
             let d = Tensor::zeros([batch], (Kind::Bool, device));

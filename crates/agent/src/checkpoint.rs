@@ -37,7 +37,10 @@ impl View for &Blob {
 }
 
 fn err(path: &Path, reason: impl ToString) -> AgentError {
-    AgentError::Checkpoint { path: path.display().to_string(), reason: reason.to_string() }
+    AgentError::Checkpoint {
+        path: path.display().to_string(),
+        reason: reason.to_string(),
+    }
 }
 
 fn dtype_of(kind: Kind) -> Option<Dtype> {
@@ -82,10 +85,19 @@ fn checksum<'a>(items: impl Iterator<Item = (&'a str, &'a [u8])>) -> u64 {
 }
 
 /// Writes `tensors` (any device) and `meta` to `path` atomically.
-pub(crate) fn write(path: &Path, tensors: &[(String, Tensor)], mut meta: HashMap<String, String>) -> Result<(), AgentError> {
+pub(crate) fn write(
+    path: &Path,
+    tensors: &[(String, Tensor)],
+    mut meta: HashMap<String, String>,
+) -> Result<(), AgentError> {
     let mut blobs: Vec<(String, Blob)> = Vec::with_capacity(tensors.len());
     for (name, t) in tensors {
-        let dtype = dtype_of(t.kind()).ok_or_else(|| err(path, format!("tensor {name}: unsupported kind {:?}", t.kind())))?;
+        let dtype = dtype_of(t.kind()).ok_or_else(|| {
+            err(
+                path,
+                format!("tensor {name}: unsupported kind {:?}", t.kind()),
+            )
+        })?;
         let host = t.detach().to_device(Device::Cpu).contiguous();
         let numel = host.numel();
         let mut data = vec![0u8; numel * t.kind().elt_size_in_bytes()];
@@ -97,27 +109,50 @@ pub(crate) fn write(path: &Path, tensors: &[(String, Tensor)], mut meta: HashMap
     let sum = checksum(blobs.iter().map(|(n, b)| (n.as_str(), b.data.as_slice())));
     meta.insert(CHECKSUM_KEY.into(), format!("{sum:016x}"));
     let tmp = path.with_extension("safetensors.tmp");
-    safetensors::tensor::serialize_to_file(blobs.iter().map(|(n, b)| (n.as_str(), b)), &Some(meta), &tmp)
-        .map_err(|e| err(&tmp, e))?;
+    safetensors::tensor::serialize_to_file(
+        blobs.iter().map(|(n, b)| (n.as_str(), b)),
+        &Some(meta),
+        &tmp,
+    )
+    .map_err(|e| err(&tmp, e))?;
     std::fs::rename(&tmp, path).map_err(|e| err(path, e))
 }
 
+/// Tensors by name and the string metadata of one file.
+pub(crate) type Loaded = (HashMap<String, Tensor>, HashMap<String, String>);
+
 /// Reads a file written by [`write`], verifying the checksum. Tensors land on `device`.
-pub(crate) fn read(path: &Path, device: Device) -> Result<(HashMap<String, Tensor>, HashMap<String, String>), AgentError> {
+pub(crate) fn read(path: &Path, device: Device) -> Result<Loaded, AgentError> {
     let bytes = std::fs::read(path).map_err(|e| err(path, e))?;
-    let st = SafeTensors::deserialize(&bytes).map_err(|e| err(path, format!("not a valid safetensors file: {e}")))?;
+    let st = SafeTensors::deserialize(&bytes)
+        .map_err(|e| err(path, format!("not a valid safetensors file: {e}")))?;
     let (_, header) = SafeTensors::read_metadata(&bytes).map_err(|e| err(path, e))?;
     let meta = header.metadata().clone().unwrap_or_default();
-    let stored = meta.get(CHECKSUM_KEY).ok_or_else(|| err(path, "no checksum in the metadata (not an agent checkpoint)"))?;
+    let stored = meta.get(CHECKSUM_KEY).ok_or_else(|| {
+        err(
+            path,
+            "no checksum in the metadata (not an agent checkpoint)",
+        )
+    })?;
     let mut views = st.tensors();
     views.sort_by(|a, b| a.0.cmp(&b.0));
     let sum = checksum(views.iter().map(|(n, v)| (n.as_str(), v.data())));
     if format!("{sum:016x}") != *stored {
-        return Err(err(path, format!("checksum mismatch (stored {stored}, computed {sum:016x}): the file is corrupt")));
+        return Err(err(
+            path,
+            format!(
+                "checksum mismatch (stored {stored}, computed {sum:016x}): the file is corrupt"
+            ),
+        ));
     }
     let mut out = HashMap::with_capacity(views.len());
     for (name, v) in views {
-        let kind = kind_of(v.dtype()).ok_or_else(|| err(path, format!("tensor {name}: unsupported dtype {:?}", v.dtype())))?;
+        let kind = kind_of(v.dtype()).ok_or_else(|| {
+            err(
+                path,
+                format!("tensor {name}: unsupported dtype {:?}", v.dtype()),
+            )
+        })?;
         let shape: Vec<i64> = v.shape().iter().map(|&d| d as i64).collect();
         let t = Tensor::f_from_data_size(v.data(), &shape, kind)?.to_device(device);
         out.insert(name, t);
@@ -143,16 +178,27 @@ pub(crate) fn check(path: &Path, name: &str, dst: &Tensor, src: &Tensor) -> Resu
 }
 
 /// Copies `src` into `dst` in place (no gradient), after [`check`].
-pub(crate) fn assign(path: &Path, name: &str, dst: &Tensor, src: &Tensor) -> Result<(), AgentError> {
+pub(crate) fn assign(
+    path: &Path,
+    name: &str,
+    dst: &Tensor,
+    src: &Tensor,
+) -> Result<(), AgentError> {
     check(path, name, dst, src)?;
     let mut d = dst.shallow_clone();
     tch::no_grad(|| d.f_copy_(src)).map_err(AgentError::from)
 }
 
 pub(crate) fn missing(path: &Path, name: &str) -> AgentError {
-    err(path, format!("tensor {name} is missing (checkpoint of a different configuration?)"))
+    err(
+        path,
+        format!("tensor {name} is missing (checkpoint of a different configuration?)"),
+    )
 }
 
 pub(crate) fn unexpected(path: &Path, names: &[&String]) -> AgentError {
-    err(path, format!("unexpected tensors {names:?} (checkpoint of a different configuration?)"))
+    err(
+        path,
+        format!("unexpected tensors {names:?} (checkpoint of a different configuration?)"),
+    )
 }

@@ -23,12 +23,22 @@ pub struct AuxSet {
 impl AuxSet {
     /// Plain IMPALA: no auxiliary task.
     pub const fn none() -> Self {
-        AuxSet { pose: false, consistency: false, map: false, reward: false }
+        AuxSet {
+            pose: false,
+            consistency: false,
+            map: false,
+            reward: false,
+        }
     }
 
     /// Full IMPALA-LM: every auxiliary task.
     pub const fn all() -> Self {
-        AuxSet { pose: true, consistency: true, map: true, reward: true }
+        AuxSet {
+            pose: true,
+            consistency: true,
+            map: true,
+            reward: true,
+        }
     }
 
     /// Whether the pose LSTM (and its position/yaw/reward heads) exists: it serves the pose,
@@ -67,7 +77,13 @@ pub struct AuxLambdas {
 impl Default for AuxLambdas {
     /// All 1.0, as in thesis §5-3 ("the fixed weights are set equal to one").
     fn default() -> Self {
-        AuxLambdas { position: 1.0, yaw: 1.0, consistency: 1.0, map: 1.0, reward: 1.0 }
+        AuxLambdas {
+            position: 1.0,
+            yaw: 1.0,
+            consistency: 1.0,
+            map: 1.0,
+            reward: 1.0,
+        }
     }
 }
 
@@ -221,11 +237,20 @@ impl Default for AgentConfig {
     }
 }
 
-fn check(ok: bool, field: &'static str, value: impl ToString, allowed: &'static str) -> Result<(), AgentError> {
+fn check(
+    ok: bool,
+    field: &'static str,
+    value: impl ToString,
+    allowed: &'static str,
+) -> Result<(), AgentError> {
     if ok {
         Ok(())
     } else {
-        Err(AgentError::InvalidConfig { field, value: value.to_string(), allowed })
+        Err(AgentError::InvalidConfig {
+            field,
+            value: value.to_string(),
+            allowed,
+        })
     }
 }
 
@@ -233,24 +258,69 @@ impl AgentConfig {
     /// Checks every field; the error names the field, its value and the allowed range.
     pub fn validate(&self) -> Result<(), AgentError> {
         let finite_nonneg = |x: f64| x.is_finite() && x >= 0.0;
-        check(self.num_actions >= 2, "num_actions", self.num_actions, ">= 2")?;
+        check(
+            self.num_actions >= 2,
+            "num_actions",
+            self.num_actions,
+            ">= 2",
+        )?;
         check(self.obs_height >= 1, "obs_height", self.obs_height, ">= 1")?;
         check(self.obs_width >= 1, "obs_width", self.obs_width, ">= 1")?;
         check(self.map_size >= 1, "map_size", self.map_size, ">= 1")?;
-        check((0.0..=1.0).contains(&self.discount), "discount", self.discount, "[0, 1]")?;
-        check(finite_nonneg(self.baseline_cost), "baseline_cost", self.baseline_cost, "finite, >= 0")?;
-        check(finite_nonneg(self.entropy_cost), "entropy_cost", self.entropy_cost, "finite, >= 0")?;
-        check(finite_nonneg(self.policy_cost), "policy_cost", self.policy_cost, "finite, >= 0")?;
-        check(self.rho_bar > 0.0 && !self.rho_bar.is_nan(), "rho_bar", self.rho_bar, "> 0")?;
-        check(self.c_bar > 0.0 && !self.c_bar.is_nan(), "c_bar", self.c_bar, "> 0")?;
-        check(self.rho_bar_pg > 0.0 && !self.rho_bar_pg.is_nan(), "rho_bar_pg", self.rho_bar_pg, "> 0")?;
+        check(
+            (0.0..=1.0).contains(&self.discount),
+            "discount",
+            self.discount,
+            "[0, 1]",
+        )?;
+        check(
+            finite_nonneg(self.baseline_cost),
+            "baseline_cost",
+            self.baseline_cost,
+            "finite, >= 0",
+        )?;
+        check(
+            finite_nonneg(self.entropy_cost),
+            "entropy_cost",
+            self.entropy_cost,
+            "finite, >= 0",
+        )?;
+        check(
+            finite_nonneg(self.policy_cost),
+            "policy_cost",
+            self.policy_cost,
+            "finite, >= 0",
+        )?;
+        check(
+            self.rho_bar > 0.0 && !self.rho_bar.is_nan(),
+            "rho_bar",
+            self.rho_bar,
+            "> 0",
+        )?;
+        check(
+            self.c_bar > 0.0 && !self.c_bar.is_nan(),
+            "c_bar",
+            self.c_bar,
+            "> 0",
+        )?;
+        check(
+            self.rho_bar_pg > 0.0 && !self.rho_bar_pg.is_nan(),
+            "rho_bar_pg",
+            self.rho_bar_pg,
+            "> 0",
+        )?;
         check(
             self.learning_rate.is_finite() && self.learning_rate > 0.0,
             "learning_rate",
             self.learning_rate,
             "finite, > 0",
         )?;
-        check((0.0..1.0).contains(&self.rmsprop_decay), "rmsprop_decay", self.rmsprop_decay, "[0, 1)")?;
+        check(
+            (0.0..1.0).contains(&self.rmsprop_decay),
+            "rmsprop_decay",
+            self.rmsprop_decay,
+            "[0, 1)",
+        )?;
         check(
             self.rmsprop_epsilon.is_finite() && self.rmsprop_epsilon > 0.0,
             "rmsprop_epsilon",
@@ -264,7 +334,12 @@ impl AgentConfig {
             "[0, 1)",
         )?;
         if let Some(c) = self.grad_clip_norm {
-            check(c.is_finite() && c > 0.0, "grad_clip_norm", c, "None or finite > 0")?;
+            check(
+                c.is_finite() && c > 0.0,
+                "grad_clip_norm",
+                c,
+                "None or finite > 0",
+            )?;
         }
         if let Weighting::Fixed(l) = &self.weighting {
             for (field, v) in [
@@ -278,7 +353,12 @@ impl AgentConfig {
             }
         }
         let s = &self.sizes;
-        check(s.channels.iter().all(|&c| c >= 1), "sizes.channels", format!("{:?}", s.channels), "each >= 1")?;
+        check(
+            s.channels.iter().all(|&c| c >= 1),
+            "sizes.channels",
+            format!("{:?}", s.channels),
+            "each >= 1",
+        )?;
         for (field, v) in [
             ("sizes.encoder_out", s.encoder_out),
             ("sizes.core_hidden", s.core_hidden),
@@ -325,23 +405,68 @@ mod tests {
     fn default_is_valid_and_matches_table_5_4() {
         let c = AgentConfig::default();
         c.validate().unwrap();
-        assert_eq!((c.discount, c.baseline_cost, c.entropy_cost), (0.99, 0.5, 0.00025));
-        assert_eq!((c.learning_rate, c.rmsprop_decay, c.rmsprop_epsilon), (0.00048, 0.99, 0.1));
+        assert_eq!(
+            (c.discount, c.baseline_cost, c.entropy_cost),
+            (0.99, 0.5, 0.00025)
+        );
+        assert_eq!(
+            (c.learning_rate, c.rmsprop_decay, c.rmsprop_epsilon),
+            (0.00048, 0.99, 0.1)
+        );
         assert_eq!(c.encoder_grid(), (9, 12));
     }
 
     #[test]
     fn validation_names_the_field_and_range() {
         let cases: Vec<(AgentConfig, &str)> = vec![
-            (AgentConfig { discount: 1.5, ..Default::default() }, "discount"),
-            (AgentConfig { learning_rate: 0.0, ..Default::default() }, "learning_rate"),
-            (AgentConfig { rmsprop_decay: 1.0, ..Default::default() }, "rmsprop_decay"),
-            (AgentConfig { num_actions: 1, ..Default::default() }, "num_actions"),
-            (AgentConfig { grad_clip_norm: Some(-1.0), ..Default::default() }, "grad_clip_norm"),
-            (AgentConfig { rho_bar: f64::NAN, ..Default::default() }, "rho_bar"),
             (
                 AgentConfig {
-                    weighting: Weighting::Fixed(AuxLambdas { map: -2.0, ..Default::default() }),
+                    discount: 1.5,
+                    ..Default::default()
+                },
+                "discount",
+            ),
+            (
+                AgentConfig {
+                    learning_rate: 0.0,
+                    ..Default::default()
+                },
+                "learning_rate",
+            ),
+            (
+                AgentConfig {
+                    rmsprop_decay: 1.0,
+                    ..Default::default()
+                },
+                "rmsprop_decay",
+            ),
+            (
+                AgentConfig {
+                    num_actions: 1,
+                    ..Default::default()
+                },
+                "num_actions",
+            ),
+            (
+                AgentConfig {
+                    grad_clip_norm: Some(-1.0),
+                    ..Default::default()
+                },
+                "grad_clip_norm",
+            ),
+            (
+                AgentConfig {
+                    rho_bar: f64::NAN,
+                    ..Default::default()
+                },
+                "rho_bar",
+            ),
+            (
+                AgentConfig {
+                    weighting: Weighting::Fixed(AuxLambdas {
+                        map: -2.0,
+                        ..Default::default()
+                    }),
                     ..Default::default()
                 },
                 "weighting.map",
@@ -361,7 +486,10 @@ mod tests {
 
     #[test]
     fn soft_asymmetric_clipping() {
-        let c = AgentConfig { reward_clipping: RewardClipping::SoftAsymmetric, ..Default::default() };
+        let c = AgentConfig {
+            reward_clipping: RewardClipping::SoftAsymmetric,
+            ..Default::default()
+        };
         let r = tch::Tensor::from_slice(&[-10.0f64, 0.0, 2.0]);
         let got: Vec<f64> = Vec::try_from(c.clip_rewards(&r)).unwrap();
         let want = [5.0 * 0.3 * (-2.0f64).tanh(), 0.0, 5.0 * (0.4f64).tanh()];

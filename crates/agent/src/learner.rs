@@ -37,7 +37,13 @@ pub enum AuxTerm {
 
 impl AuxTerm {
     /// All terms in a fixed order.
-    pub const ALL: [AuxTerm; 5] = [AuxTerm::Position, AuxTerm::Yaw, AuxTerm::Consistency, AuxTerm::Map, AuxTerm::Reward];
+    pub const ALL: [AuxTerm; 5] = [
+        AuxTerm::Position,
+        AuxTerm::Yaw,
+        AuxTerm::Consistency,
+        AuxTerm::Map,
+        AuxTerm::Reward,
+    ];
 
     /// Short name used in metric tags and checkpoint names.
     pub fn name(self) -> &'static str {
@@ -272,15 +278,34 @@ impl Learner {
         let (alpha, betas) = match cfg.weighting {
             Weighting::Learned => (
                 Some(root.zeros("alpha", &[])),
-                AuxTerm::enabled(cfg).into_iter().map(|t| (t, root.zeros(&format!("beta_{}", t.name()), &[]))).collect(),
+                AuxTerm::enabled(cfg)
+                    .into_iter()
+                    .map(|t| (t, root.zeros(&format!("beta_{}", t.name()), &[])))
+                    .collect(),
             ),
             Weighting::Fixed(_) => (None, Vec::new()),
         };
-        let mut named: Vec<(String, Tensor)> =
-            vs.variables().into_iter().filter(|(_, t)| t.requires_grad()).collect();
+        let mut named: Vec<(String, Tensor)> = vs
+            .variables()
+            .into_iter()
+            .filter(|(_, t)| t.requires_grad())
+            .collect();
         named.sort_by(|a, b| a.0.cmp(&b.0));
-        let opt = RmsProp::new(named, cfg.rmsprop_decay, cfg.rmsprop_epsilon, cfg.rmsprop_momentum);
-        Ok(Learner { cfg: cfg.clone(), vs, net, alpha, betas, opt, updates: 0 })
+        let opt = RmsProp::new(
+            named,
+            cfg.rmsprop_decay,
+            cfg.rmsprop_epsilon,
+            cfg.rmsprop_momentum,
+        );
+        Ok(Learner {
+            cfg: cfg.clone(),
+            vs,
+            net,
+            alpha,
+            betas,
+            opt,
+            updates: 0,
+        })
     }
 
     /// The network being trained.
@@ -311,7 +336,13 @@ impl Learner {
 
     /// Computes every loss of `batch` with gradient tracking (no update).
     pub fn losses(&self, batch: &Batch) -> Result<LossTerms, AgentError> {
-        let out = self.net.unroll(&batch.obs, &batch.actions, &batch.rewards, &batch.dones, &batch.initial_state)?;
+        let out = self.net.unroll(
+            &batch.obs,
+            &batch.actions,
+            &batch.rewards,
+            &batch.dones,
+            &batch.initial_state,
+        )?;
         self.losses_from_output(batch, &out)
     }
 
@@ -328,7 +359,11 @@ impl Learner {
             });
         }
         let t = t1 - 1;
-        check_shape(&batch.behaviour_logits, "behaviour_logits", &[t1, b, cfg.num_actions])?;
+        check_shape(
+            &batch.behaviour_logits,
+            "behaviour_logits",
+            &[t1, b, cfg.num_actions],
+        )?;
         let f = |x: &Tensor| x.to_device(dev).to_kind(kind);
         let head = |x: &Tensor| x.narrow(0, 0, t); // learner outputs 0..T−1
         let tail = |x: &Tensor| x.narrow(0, 1, t); // agent / env outputs 1..T
@@ -350,14 +385,20 @@ impl Learner {
             &rewards,
             &values,
             &bootstrap,
-            VTraceClips { rho_bar: cfg.rho_bar, c_bar: cfg.c_bar, rho_bar_pg: cfg.rho_bar_pg },
+            VTraceClips {
+                rho_bar: cfg.rho_bar,
+                c_bar: cfg.c_bar,
+                rho_bar_pg: cfg.rho_bar_pg,
+            },
         )?;
         // (4-6), AGENT_SPEC §5.7
         let sum = cfg.sum_losses;
-        let policy = losses::policy_gradient_loss(&target_logits, &actions, &vtrace.pg_advantages, sum);
+        let policy =
+            losses::policy_gradient_loss(&target_logits, &actions, &vtrace.pg_advantages, sum);
         let baseline = losses::baseline_loss(&vtrace.vs, &values, sum);
         let entropy = losses::entropy_loss(&target_logits, sum);
-        let impala = &policy * cfg.policy_cost + &baseline * cfg.baseline_cost + &entropy * cfg.entropy_cost;
+        let impala =
+            &policy * cfg.policy_cost + &baseline * cfg.baseline_cost + &entropy * cfg.entropy_cost;
 
         let mut aux = Vec::new();
         for term in AuxTerm::enabled(cfg) {
@@ -371,7 +412,8 @@ impl Learner {
                     let p = need(&batch.positions, "positions", term)?;
                     check_shape(p, "positions", &[t1, b, 3])?;
                     let pred = out.position.as_ref().ok_or_else(missing_head)?;
-                    losses::position_loss(&head(pred), &(f(&head(p)) / POSITION_SCALE)) // (4-1)
+                    losses::position_loss(&head(pred), &(f(&head(p)) / POSITION_SCALE))
+                    // (4-1)
                 }
                 AuxTerm::Yaw => {
                     let y = need(&batch.yaw_bins, "yaw_bins", term)?;
@@ -380,7 +422,10 @@ impl Learner {
                     if lo < 0 || hi >= cfg.sizes.yaw_bins {
                         return Err(AgentError::Value {
                             what: "Batch::yaw_bins".into(),
-                            detail: format!("values in [{lo}, {hi}], allowed [0, {})", cfg.sizes.yaw_bins),
+                            detail: format!(
+                                "values in [{lo}, {hi}], allowed [0, {})",
+                                cfg.sizes.yaw_bins
+                            ),
                         });
                     }
                     let logits = out.yaw_logits.as_ref().ok_or_else(missing_head)?;
@@ -396,7 +441,8 @@ impl Learner {
                         check_shape(ids, "level_ids", &[t1, b])?;
                         valid = valid.logical_and(&tail(ids).eq_tensor(&head(ids)).to_device(dev));
                     }
-                    losses::consistency_loss(pred, &(f(p) / POSITION_SCALE), &valid) // (4-2)
+                    losses::consistency_loss(pred, &(f(p) / POSITION_SCALE), &valid)
+                    // (4-2)
                 }
                 AuxTerm::Map => {
                     let m = need(&batch.local_maps, "local_maps", term)?;
@@ -419,46 +465,89 @@ impl Learner {
                 let pairs: Vec<(&Tensor, &Tensor)> = aux
                     .iter()
                     .map(|(term, l)| {
-                        let beta = &self.betas.iter().find(|(bt, _)| bt == term).expect("one β per enabled term").1;
+                        let beta = &self
+                            .betas
+                            .iter()
+                            .find(|(bt, _)| bt == term)
+                            .expect("one β per enabled term")
+                            .1;
                         (beta, l)
                     })
                     .collect();
                 losses::learned_weighting(&impala, alpha, &pairs) // (4-9)
             }
             (Weighting::Fixed(lambdas), _) => {
-                let pairs: Vec<(f64, &Tensor)> = aux.iter().map(|(term, l)| (term.lambda(lambdas), l)).collect();
+                let pairs: Vec<(f64, &Tensor)> = aux
+                    .iter()
+                    .map(|(term, l)| (term.lambda(lambdas), l))
+                    .collect();
                 losses::fixed_weighting(&impala, &pairs) // (4-8)
             }
-            (Weighting::Learned, None) => unreachable!("alpha exists whenever the weighting is learned"),
+            (Weighting::Learned, None) => {
+                unreachable!("alpha exists whenever the weighting is learned")
+            }
         };
         let mean_entropy = tch::no_grad(|| losses::mean_entropy(&target_logits));
-        Ok(LossTerms { policy, baseline, entropy, impala, aux, total, mean_entropy, vtrace })
+        Ok(LossTerms {
+            policy,
+            baseline,
+            entropy,
+            impala,
+            aux,
+            total,
+            mean_entropy,
+            vtrace,
+        })
     }
 
     /// One learner update at `learning_rate`. A non-finite loss or gradient norm is an error
     /// and the parameters are left unchanged (quarantine, as rapier's NaN choke points).
-    pub fn update(&mut self, batch: &Batch, learning_rate: f64) -> Result<UpdateReport, AgentError> {
+    pub fn update(
+        &mut self,
+        batch: &Batch,
+        learning_rate: f64,
+    ) -> Result<UpdateReport, AgentError> {
         if !(learning_rate.is_finite() && learning_rate >= 0.0) {
-            return Err(AgentError::Value { what: "learning_rate".into(), detail: format!("{learning_rate}, allowed finite >= 0") });
+            return Err(AgentError::Value {
+                what: "learning_rate".into(),
+                detail: format!("{learning_rate}, allowed finite >= 0"),
+            });
         }
         let terms = self.losses(batch)?;
         let total = val(&terms.total);
         if !total.is_finite() {
-            return Err(AgentError::NonFinite { what: "total loss".into(), value: total });
+            return Err(AgentError::NonFinite {
+                what: "total loss".into(),
+                value: total,
+            });
         }
         let mut params = self.vs.trainable_variables();
         for p in params.iter_mut() {
             p.zero_grad();
         }
         terms.total.f_backward()?;
-        let grads: Vec<Tensor> = params.iter().map(|p| p.grad()).filter(|g| g.defined()).collect();
-        let sq: Vec<Tensor> = grads.iter().map(|g| g.to_kind(Kind::Double).square().sum(Kind::Double)).collect();
-        let grad_norm = if sq.is_empty() { 0.0 } else { val(&Tensor::stack(&sq, 0).sum(Kind::Double)).sqrt() };
+        let grads: Vec<Tensor> = params
+            .iter()
+            .map(|p| p.grad())
+            .filter(|g| g.defined())
+            .collect();
+        let sq: Vec<Tensor> = grads
+            .iter()
+            .map(|g| g.to_kind(Kind::Double).square().sum(Kind::Double))
+            .collect();
+        let grad_norm = if sq.is_empty() {
+            0.0
+        } else {
+            val(&Tensor::stack(&sq, 0).sum(Kind::Double)).sqrt()
+        };
         if !grad_norm.is_finite() {
             for p in params.iter_mut() {
                 p.zero_grad();
             }
-            return Err(AgentError::NonFinite { what: "gradient norm".into(), value: grad_norm });
+            return Err(AgentError::NonFinite {
+                what: "gradient norm".into(),
+                value: grad_norm,
+            });
         }
         if let Some(max) = self.cfg.grad_clip_norm {
             if grad_norm > max {
@@ -473,11 +562,20 @@ impl Learner {
         self.opt.step(learning_rate);
         self.updates += 1;
 
-        let aux_val = |term: AuxTerm| terms.aux.iter().find(|(t, _)| *t == term).map(|(_, l)| val(l));
+        let aux_val = |term: AuxTerm| {
+            terms
+                .aux
+                .iter()
+                .find(|(t, _)| *t == term)
+                .map(|(_, l)| val(l))
+        };
         let betas: Vec<(AuxTerm, f64)> = self.betas.iter().map(|(t, b)| (*t, val(b))).collect();
         let weights = match &self.cfg.weighting {
             Weighting::Learned => betas.iter().map(|(t, b)| (*t, (-b).exp())).collect(),
-            Weighting::Fixed(l) => AuxTerm::enabled(&self.cfg).into_iter().map(|t| (t, t.lambda(l))).collect(),
+            Weighting::Fixed(l) => AuxTerm::enabled(&self.cfg)
+                .into_iter()
+                .map(|t| (t, t.lambda(l)))
+                .collect(),
         };
         let alpha = self.alpha.as_ref().map(val);
         Ok(UpdateReport {
@@ -506,7 +604,10 @@ impl Learner {
     fn checkpoint_tensors(&self) -> Vec<(String, Tensor)> {
         let mut all: Vec<(String, Tensor)> = self.vs.variables().into_iter().collect();
         all.extend(self.opt.state());
-        all.push(("meta.updates".into(), Tensor::from_slice(&[self.updates as i64])));
+        all.push((
+            "meta.updates".into(),
+            Tensor::from_slice(&[self.updates as i64]),
+        ));
         all
     }
 
@@ -533,7 +634,9 @@ impl Learner {
         let targets = self.checkpoint_tensors();
         // Check everything before touching any parameter.
         for (name, dst) in &targets {
-            let src = file.get(name).ok_or_else(|| checkpoint::missing(path, name))?;
+            let src = file
+                .get(name)
+                .ok_or_else(|| checkpoint::missing(path, name))?;
             checkpoint::check(path, name, dst, src)?;
         }
         let known: std::collections::HashSet<&String> = targets.iter().map(|(n, _)| n).collect();
@@ -559,7 +662,9 @@ pub fn load_network(vs: &mut nn::VarStore, path: impl AsRef<Path>) -> Result<(),
     let (file, _) = checkpoint::read(path, vs.device())?;
     let vars = vs.variables();
     for (name, dst) in &vars {
-        let src = file.get(name).ok_or_else(|| checkpoint::missing(path, name))?;
+        let src = file
+            .get(name)
+            .ok_or_else(|| checkpoint::missing(path, name))?;
         checkpoint::check(path, name, dst, src)?;
     }
     for (name, dst) in &vars {

@@ -67,10 +67,15 @@ mod vtrace;
 mod tests;
 
 pub use config::{AgentConfig, AuxLambdas, AuxSet, NetSizes, RewardClipping, Weighting};
-pub use learner::{load_network, lr_at, AuxTerm, Batch, Learner, LossTerms, UpdateReport, POSITION_SCALE};
+pub use learner::{
+    load_network, lr_at, AuxTerm, Batch, Learner, LossTerms, UpdateReport, POSITION_SCALE,
+};
 pub use net::{parameter_count, CoreState, NetOutput, Network, StepOutput};
 pub use rmsprop::RmsProp;
-pub use vtrace::{action_log_probs, vtrace_from_importance_weights, vtrace_from_logits, VTraceClips, VTraceReturns};
+pub use vtrace::{
+    action_log_probs, vtrace_from_importance_weights, vtrace_from_logits, VTraceClips,
+    VTraceReturns,
+};
 
 /// Errors of this crate. Each variant says what was wrong and, where known, what is allowed.
 #[derive(Debug, thiserror::Error)]

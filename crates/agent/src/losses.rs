@@ -17,7 +17,12 @@ fn reduce(x: &Tensor, sum: bool) -> Tensor {
 
 /// Policy-gradient term of (4-6) / gradient (2-5): `Σ −log π(a_s|x_s) · A_s`.
 /// `target_logits` [T, B, A], `actions` i64 [T, B], `pg_advantages` [T, B] (constants).
-pub fn policy_gradient_loss(target_logits: &Tensor, actions: &Tensor, pg_advantages: &Tensor, sum: bool) -> Tensor {
+pub fn policy_gradient_loss(
+    target_logits: &Tensor,
+    actions: &Tensor,
+    pg_advantages: &Tensor,
+    sum: bool,
+) -> Tensor {
     let log_pi = action_log_probs(target_logits, actions); // [T, B]
     reduce(&(-log_pi * pg_advantages.detach()), sum)
 }
@@ -39,13 +44,18 @@ pub fn entropy_loss(logits: &Tensor, sum: bool) -> Tensor {
 /// Mean policy entropy `−Σ_a π log π` over [T, B] (for logging).
 pub fn mean_entropy(logits: &Tensor) -> Tensor {
     let log_pi = logits.log_softmax(-1, logits.kind());
-    -(log_pi.exp() * &log_pi).sum_dim_intlist(-1, false, logits.kind()).mean(logits.kind())
+    -(log_pi.exp() * &log_pi)
+        .sum_dim_intlist(-1, false, logits.kind())
+        .mean(logits.kind())
 }
 
 /// Position part of (4-1) without λ_p: `1/N Σ_t ‖p_t − p̂_t‖²` (squared residual summed over
 /// x, y, z per sample). `pred`, `target` [T, B, 3], both already divided by 100.
 pub fn position_loss(pred: &Tensor, target: &Tensor) -> Tensor {
-    (target - pred).square().sum_dim_intlist(-1, false, pred.kind()).mean(pred.kind())
+    (target - pred)
+        .square()
+        .sum_dim_intlist(-1, false, pred.kind())
+        .mean(pred.kind())
 }
 
 /// Orientation part of (4-1) without λ_q: `−1/N Σ_t q_t log q̂_t` with one-hot q_t over the
@@ -71,7 +81,10 @@ pub fn consistency_loss(pred: &Tensor, target: &Tensor, valid: &Tensor) -> Tenso
 /// Local-map prediction (4-3) without λ_M: `1/N Σ_t ‖M − M̂‖²`, the element-wise squared
 /// difference summed over all S² pixels per sample. `pred` (sigmoid), `target` [T, B, S²].
 pub fn map_loss(pred: &Tensor, target: &Tensor) -> Tensor {
-    (target - pred).square().sum_dim_intlist(-1, false, pred.kind()).mean(pred.kind())
+    (target - pred)
+        .square()
+        .sum_dim_intlist(-1, false, pred.kind())
+        .mean(pred.kind())
 }
 
 /// Reward prediction (4-4) without λ_r: `−1/N Σ_t r_t log r̂_t`, two classes {zero, positive}.
@@ -84,14 +97,16 @@ pub fn reward_loss(logits: &Tensor, next_rewards: &Tensor) -> Tensor {
 
 /// Fixed weighting (4-7)/(4-8): `L_base + Σ_i λ_i L_i`. `aux`: pairs (λ_i, L_i).
 pub fn fixed_weighting(base: &Tensor, aux: &[(f64, &Tensor)]) -> Tensor {
-    aux.iter().fold(base.shallow_clone(), |acc, (lambda, l)| acc + *l * *lambda)
+    aux.iter()
+        .fold(base.shallow_clone(), |acc, (lambda, l)| acc + *l * *lambda)
 }
 
 /// Learned weighting (4-9): `L_base e^{−α} + α + Σ_i (L_i e^{−β_i} + β_i)` with α, β_i
 /// trainable log-variances (scalars). `aux`: pairs (β_i, L_i).
 pub fn learned_weighting(base: &Tensor, alpha: &Tensor, aux: &[(&Tensor, &Tensor)]) -> Tensor {
     let first = base * (-alpha).exp() + alpha;
-    aux.iter().fold(first, |acc, (beta, l)| acc + *l * (-*beta).exp() + *beta)
+    aux.iter()
+        .fold(first, |acc, (beta, l)| acc + *l * (-*beta).exp() + *beta)
 }
 
 #[cfg(test)]
@@ -111,9 +126,15 @@ mod tests {
         // L_base = 2, α = 0.5; L_1 = 3, β_1 = −1; L_2 = 0.25, β_2 = 2.
         let base = t(&[2.0], &[]);
         let alpha = t(&[0.5], &[]);
-        let (l1, b1, l2, b2) = (t(&[3.0], &[]), t(&[-1.0], &[]), t(&[0.25], &[]), t(&[2.0], &[]));
+        let (l1, b1, l2, b2) = (
+            t(&[3.0], &[]),
+            t(&[-1.0], &[]),
+            t(&[0.25], &[]),
+            t(&[2.0], &[]),
+        );
         let got = val(&learned_weighting(&base, &alpha, &[(&b1, &l1), (&b2, &l2)]));
-        let want = 2.0 * (-0.5f64).exp() + 0.5 + 3.0 * 1.0f64.exp() - 1.0 + 0.25 * (-2.0f64).exp() + 2.0;
+        let want =
+            2.0 * (-0.5f64).exp() + 0.5 + 3.0 * 1.0f64.exp() - 1.0 + 0.25 * (-2.0f64).exp() + 2.0;
         assert!((got - want).abs() < 1e-12, "{got} vs {want}");
         // ∂L/∂β_1 = 1 − L_1 e^{−β_1}: zero at β = log L (the optimum of the uncertainty weight).
         let beta = t(&[3.0f64.ln()], &[]).set_requires_grad(true);
@@ -162,7 +183,9 @@ mod tests {
         let lse = (1.0f64.exp() + 1.0).ln();
         let want = -((0.5f64).ln() * 1.0 + (0.0 - lse) * -2.0);
         assert!((val(&policy_gradient_loss(&logits, &actions, &adv, true)) - want).abs() < 1e-12);
-        assert!((val(&policy_gradient_loss(&logits, &actions, &adv, false)) - want / 2.0).abs() < 1e-12);
+        assert!(
+            (val(&policy_gradient_loss(&logits, &actions, &adv, false)) - want / 2.0).abs() < 1e-12
+        );
         let vs = t(&[1.0, 2.0], &[2, 1]);
         let v = t(&[0.0, 4.0], &[2, 1]);
         assert!((val(&baseline_loss(&vs, &v, true)) - 0.5 * (1.0 + 4.0)).abs() < 1e-12);

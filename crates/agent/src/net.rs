@@ -40,7 +40,12 @@ impl Linear {
     fn new(path: nn::Path, in_dim: i64, out_dim: i64, reg: &mut Vec<(String, Tensor)>) -> Linear {
         let w = truncated_normal(&[out_dim, in_dim], 1.0 / (in_dim as f64).sqrt());
         let weight = add_var(&path, "weight", &w, reg);
-        let bias = add_var(&path, "bias", &Tensor::zeros([out_dim], (Kind::Float, Device::Cpu)), reg);
+        let bias = add_var(
+            &path,
+            "bias",
+            &Tensor::zeros([out_dim], (Kind::Float, Device::Cpu)),
+            reg,
+        );
         Linear { weight, bias }
     }
 
@@ -65,7 +70,12 @@ impl Conv3x3 {
     fn new(path: nn::Path, c_in: i64, c_out: i64, reg: &mut Vec<(String, Tensor)>) -> Conv3x3 {
         let w = truncated_normal(&[c_out, c_in, 3, 3], 1.0 / ((9 * c_in) as f64).sqrt());
         let weight = add_var(&path, "weight", &w, reg);
-        let bias = add_var(&path, "bias", &Tensor::zeros([c_out], (Kind::Float, Device::Cpu)), reg);
+        let bias = add_var(
+            &path,
+            "bias",
+            &Tensor::zeros([c_out], (Kind::Float, Device::Cpu)),
+            reg,
+        );
         Conv3x3 { weight, bias }
     }
 
@@ -88,16 +98,17 @@ struct Section {
 }
 
 impl Section {
+    #[allow(clippy::assign_op_pattern)] // tch's `+=` works in place
     fn forward(&self, x: &Tensor, kind: Kind) -> Tensor {
         let x = self.conv.forward(x, kind); // [N, C, H, W]
-        // Max-pool 3×3 stride 2 with padding 1 → ceil(H/2) × ceil(W/2), the output size of TF
-        // SAME. (TF pads only bottom/right for even sizes; the window offset differs by one
-        // pixel, which does not matter for learning.)
+                                            // Max-pool 3×3 stride 2 with padding 1 → ceil(H/2) × ceil(W/2), the output size of TF
+                                            // SAME. (TF pads only bottom/right for even sizes; the window offset differs by one
+                                            // pixel, which does not matter for learning.)
         let mut x = x.max_pool2d([3, 3], [2, 2], [1, 1], [1, 1], false); // [N, C, H/2, W/2]
         for (c0, c1) in &self.blocks {
             // Residual block: x + conv(relu(conv(relu(x)))).
             let y = c1.forward(&c0.forward(&x.relu(), kind).relu(), kind);
-            x = x + y;
+            x = x + y; // not `+=`: tch's assign ops are in place, hiding values autograd needs
         }
         x
     }
@@ -124,7 +135,10 @@ impl Encoder {
             let blocks = (0..s.res_blocks)
                 .map(|j| {
                     let pb = &p / format!("res{j}");
-                    (Conv3x3::new(&pb / "conv0", c, c, reg), Conv3x3::new(&pb / "conv1", c, c, reg))
+                    (
+                        Conv3x3::new(&pb / "conv0", c, c, reg),
+                        Conv3x3::new(&pb / "conv1", c, c, reg),
+                    )
                 })
                 .collect();
             sections.push(Section { conv, blocks });
@@ -132,7 +146,12 @@ impl Encoder {
         }
         let (gh, gw) = cfg.encoder_grid();
         let linear = Linear::new(&path / "linear", c_in * gh * gw, s.encoder_out, reg);
-        Encoder { sections, linear, channels_last: cfg.channels_last, bf16: cfg.bf16 }
+        Encoder {
+            sections,
+            linear,
+            channels_last: cfg.channels_last,
+            bf16: cfg.bf16,
+        }
     }
 
     /// `obs` u8 [N, H, W, 3] → [N, encoder_out] in `kind` (the parameter kind).
@@ -148,7 +167,11 @@ impl Encoder {
         }
         // flatten in the logical (C, H, W) order whatever the memory format: [N, C·h·w]
         let x = x.relu().flatten(1, -1);
-        let y = if self.bf16 { self.linear.forward_as(&x, compute) } else { self.linear.forward(&x) };
+        let y = if self.bf16 {
+            self.linear.forward_as(&x, compute)
+        } else {
+            self.linear.forward(&x)
+        };
         y.relu().to_kind(kind) // [N, encoder_out]
     }
 }
@@ -175,25 +198,42 @@ impl LstmCell {
         let limit = (6.0 / (fan_in + fan_out) as f64).sqrt();
         let k = Tensor::rand([fan_in, fan_out], (Kind::Float, Device::Cpu)) * (2.0 * limit) - limit;
         let kernel = add_var(&path, "kernel", &k, reg);
-        let bias = add_var(&path, "bias", &Tensor::zeros([fan_out], (Kind::Float, Device::Cpu)), reg);
-        LstmCell { kernel, bias, in_dim, hidden }
+        let bias = add_var(
+            &path,
+            "bias",
+            &Tensor::zeros([fan_out], (Kind::Float, Device::Cpu)),
+            reg,
+        );
+        LstmCell {
+            kernel,
+            bias,
+            in_dim,
+            hidden,
+        }
     }
 
     /// Runs the cell over time. `x` [T, B, in]; `not_done` [T, B] (0 where the state must be
     /// reset to zero before the step, AGENT_SPEC §3); `(h, c)` [B, hidden].
     /// Returns outputs [T, B, hidden] and the final state.
-    fn unroll(&self, x: &Tensor, not_done: &Tensor, h: &Tensor, c: &Tensor) -> (Tensor, Tensor, Tensor) {
+    #[allow(clippy::assign_op_pattern)] // tch's `*=` works in place
+    fn unroll(
+        &self,
+        x: &Tensor,
+        not_done: &Tensor,
+        h: &Tensor,
+        c: &Tensor,
+    ) -> (Tensor, Tensor, Tensor) {
         let t_len = x.size()[0];
         let w_x = self.kernel.narrow(0, 0, self.in_dim); // [in, 4H]
         let w_h = self.kernel.narrow(0, self.in_dim, self.hidden); // [H, 4H]
-        // The input part of [x, h]·K for every step at once: [T, B, 4H].
+                                                                   // The input part of [x, h]·K for every step at once: [T, B, 4H].
         let gx = x.matmul(&w_x) + &self.bias;
         let mut h = h.shallow_clone();
         let mut c = c.shallow_clone();
         let mut outs = Vec::with_capacity(t_len as usize);
         for t in 0..t_len {
             let keep = not_done.get(t).unsqueeze(-1); // [B, 1]
-            h = h * &keep;
+            h = h * &keep; // not `*=` (in place in tch, breaks autograd)
             c = c * &keep;
             let gates = gx.get(t) + h.mm(&w_h); // [B, 4H]
             let g = gates.chunk(4, -1);
@@ -253,7 +293,10 @@ impl CoreState {
         CoreState {
             core_h: self.core_h.shallow_clone(),
             core_c: self.core_c.shallow_clone(),
-            pose: self.pose.as_ref().map(|(h, c)| (h.shallow_clone(), c.shallow_clone())),
+            pose: self
+                .pose
+                .as_ref()
+                .map(|(h, c)| (h.shallow_clone(), c.shallow_clone())),
         }
     }
 
@@ -287,7 +330,10 @@ impl CoreState {
             expected: "at least one state".into(),
             got: "none".into(),
         })?;
-        if states.iter().any(|s| s.pose.is_some() != first.pose.is_some()) {
+        if states
+            .iter()
+            .any(|s| s.pose.is_some() != first.pose.is_some())
+        {
             return Err(AgentError::Shape {
                 what: "CoreState::cat input".into(),
                 expected: "all states with or without pose LSTM state".into(),
@@ -306,7 +352,11 @@ impl CoreState {
         } else {
             None
         };
-        Ok(CoreState { core_h: cat(&|s| &s.core_h)?, core_c: cat(&|s| &s.core_c)?, pose })
+        Ok(CoreState {
+            core_h: cat(&|s| &s.core_h)?,
+            core_c: cat(&|s| &s.core_c)?,
+            pose,
+        })
     }
 }
 
@@ -374,7 +424,11 @@ pub struct Network {
 }
 
 fn shape_err(what: &str, expected: String, got: &Tensor) -> AgentError {
-    AgentError::Shape { what: what.into(), expected, got: format!("{:?} {:?}", got.size(), got.kind()) }
+    AgentError::Shape {
+        what: what.into(),
+        expected,
+        got: format!("{:?} {:?}", got.size(), got.kind()),
+    }
 }
 
 impl Network {
@@ -390,10 +444,20 @@ impl Network {
             let p = path / "pose";
             PoseModule {
                 lstm: LstmCell::new(&p / "lstm", s.encoder_out, s.pose_hidden, &mut reg),
-                position_hidden: Linear::new(&p / "position" / "hidden", s.pose_hidden, s.position_hidden, &mut reg),
+                position_hidden: Linear::new(
+                    &p / "position" / "hidden",
+                    s.pose_hidden,
+                    s.position_hidden,
+                    &mut reg,
+                ),
                 position_out: Linear::new(&p / "position" / "out", s.position_hidden, 3, &mut reg),
                 yaw: Linear::new(&p / "yaw", s.pose_hidden, yaw_bins, &mut reg),
-                reward_hidden: Linear::new(&p / "reward" / "hidden", s.pose_hidden, s.reward_hidden, &mut reg),
+                reward_hidden: Linear::new(
+                    &p / "reward" / "hidden",
+                    s.pose_hidden,
+                    s.reward_hidden,
+                    &mut reg,
+                ),
                 reward_out: Linear::new(&p / "reward" / "out", s.reward_hidden, 2, &mut reg),
             }
         });
@@ -402,16 +466,45 @@ impl Network {
             let p = path / "map";
             MapDecoder {
                 hidden0: Linear::new(&p / "hidden0", s.encoder_out, s.map_hidden, &mut reg),
-                hidden1: Linear::new(&p / "hidden1", s.map_hidden + pose_est, s.map_hidden, &mut reg),
-                out: Linear::new(&p / "out", s.map_hidden, cfg.map_size * cfg.map_size, &mut reg),
+                hidden1: Linear::new(
+                    &p / "hidden1",
+                    s.map_hidden + pose_est,
+                    s.map_hidden,
+                    &mut reg,
+                ),
+                out: Linear::new(
+                    &p / "out",
+                    s.map_hidden,
+                    cfg.map_size * cfg.map_size,
+                    &mut reg,
+                ),
             }
         });
-        let pose_in = if pose.is_some() { s.pose_hidden + pose_est } else { 0 };
+        let pose_in = if pose.is_some() {
+            s.pose_hidden + pose_est
+        } else {
+            0
+        };
         let core_in = s.encoder_out + cfg.num_actions + 1 + pose_in;
         let core = LstmCell::new(path / "core" / "lstm", core_in, s.core_hidden, &mut reg);
-        let policy = Linear::new(path / "heads" / "policy", s.core_hidden, cfg.num_actions, &mut reg);
+        let policy = Linear::new(
+            path / "heads" / "policy",
+            s.core_hidden,
+            cfg.num_actions,
+            &mut reg,
+        );
         let baseline = Linear::new(path / "heads" / "baseline", s.core_hidden, 1, &mut reg);
-        Ok(Network { cfg: cfg.clone(), encoder, pose, map, core, policy, baseline, params: reg, device: path.device() })
+        Ok(Network {
+            cfg: cfg.clone(),
+            encoder,
+            pose,
+            map,
+            core,
+            policy,
+            baseline,
+            params: reg,
+            device: path.device(),
+        })
     }
 
     /// The configuration the network was built with.
@@ -447,7 +540,10 @@ impl Network {
         CoreState {
             core_h: z(s.core_hidden),
             core_c: z(s.core_hidden),
-            pose: self.pose.as_ref().map(|_| (z(s.pose_hidden), z(s.pose_hidden))),
+            pose: self
+                .pose
+                .as_ref()
+                .map(|_| (z(s.pose_hidden), z(s.pose_hidden))),
         }
     }
 
@@ -470,7 +566,10 @@ impl Network {
             state,
         )?;
         let logits = out.policy_logits.squeeze_dim(0); // [B, A]
-        let action = logits.softmax(-1, Kind::Float).multinomial(1, true).squeeze_dim(-1); // [B]
+        let action = logits
+            .softmax(-1, Kind::Float)
+            .multinomial(1, true)
+            .squeeze_dim(-1); // [B]
         let sq = |t: Option<Tensor>| t.map(|t| t.squeeze_dim(0));
         Ok((
             StepOutput {
@@ -496,12 +595,25 @@ impl Network {
     ) -> Result<(i64, i64), AgentError> {
         let c = &self.cfg;
         let os = obs.size();
-        if os.len() != 5 || os[2] != c.obs_height || os[3] != c.obs_width || os[4] != 3 || obs.kind() != Kind::Uint8 {
-            return Err(shape_err("obs", format!("[T+1, B, {}, {}, 3] Uint8", c.obs_height, c.obs_width), obs));
+        if os.len() != 5
+            || os[2] != c.obs_height
+            || os[3] != c.obs_width
+            || os[4] != 3
+            || obs.kind() != Kind::Uint8
+        {
+            return Err(shape_err(
+                "obs",
+                format!("[T+1, B, {}, {}, 3] Uint8", c.obs_height, c.obs_width),
+                obs,
+            ));
         }
         let (t1, b) = (os[0], os[1]);
         if prev_actions.size() != [t1, b] || prev_actions.kind() != Kind::Int64 {
-            return Err(shape_err("prev_actions", format!("[{t1}, {b}] Int64"), prev_actions));
+            return Err(shape_err(
+                "prev_actions",
+                format!("[{t1}, {b}] Int64"),
+                prev_actions,
+            ));
         }
         if rewards.size() != [t1, b] || !rewards.is_floating_point() {
             return Err(shape_err("rewards", format!("[{t1}, {b}] float"), rewards));
@@ -512,7 +624,11 @@ impl Network {
         let s = &c.sizes;
         let want = [b, s.core_hidden];
         if initial.core_h.size() != want || initial.core_c.size() != want {
-            return Err(shape_err("initial core state", format!("{want:?}"), &initial.core_h));
+            return Err(shape_err(
+                "initial core state",
+                format!("{want:?}"),
+                &initial.core_h,
+            ));
         }
         match (&self.pose, &initial.pose) {
             (Some(_), Some((h, cc))) => {
@@ -538,7 +654,10 @@ impl Network {
             }
         }
         if t1 > 0 && b > 0 {
-            let (lo, hi) = (i64::try_from(prev_actions.min())?, i64::try_from(prev_actions.max())?);
+            let (lo, hi) = (
+                i64::try_from(prev_actions.min())?,
+                i64::try_from(prev_actions.max())?,
+            );
             if lo < 0 || hi >= c.num_actions {
                 return Err(AgentError::Value {
                     what: "prev_actions".into(),
@@ -565,15 +684,21 @@ impl Network {
         let (dev, kind) = (self.device, self.kind());
         let c = &self.cfg;
         let n = t1 * b;
-        let obs = obs.to_device(dev).reshape([n, c.obs_height, c.obs_width, 3]);
+        let obs = obs
+            .to_device(dev)
+            .reshape([n, c.obs_height, c.obs_width, 3]);
         let not_done = dones.to_device(dev).logical_not().to_kind(kind); // [T+1, B]
         let enc = self.encoder.forward(&obs, kind); // [N, E]
         let enc_t = enc.view([t1, b, -1]); // [T+1, B, E]
 
         let mut core_parts = vec![
             enc_t.shallow_clone(),
-            prev_actions.to_device(dev).one_hot(c.num_actions).to_kind(kind), // [T+1, B, A]
-            c.clip_rewards(&rewards.to_device(dev).to_kind(kind)).unsqueeze(-1), // [T+1, B, 1]
+            prev_actions
+                .to_device(dev)
+                .one_hot(c.num_actions)
+                .to_kind(kind), // [T+1, B, A]
+            c.clip_rewards(&rewards.to_device(dev).to_kind(kind))
+                .unsqueeze(-1), // [T+1, B, 1]
         ];
         let mut position = None;
         let mut yaw_logits = None;
@@ -581,8 +706,13 @@ impl Network {
         let mut pose_est = None;
         let mut pose_state = None;
         if let (Some(p), Some((h0, c0))) = (&self.pose, &initial.pose) {
-            let (hs, h, cc) = p.lstm.unroll(&enc_t, &not_done, &h0.to_device(dev), &c0.to_device(dev)); // [T+1, B, P]
-            let pos = p.position_out.forward(&p.position_hidden.forward(&hs).relu()).relu(); // [T+1, B, 3]
+            let (hs, h, cc) =
+                p.lstm
+                    .unroll(&enc_t, &not_done, &h0.to_device(dev), &c0.to_device(dev)); // [T+1, B, P]
+            let pos = p
+                .position_out
+                .forward(&p.position_hidden.forward(&hs).relu())
+                .relu(); // [T+1, B, 3]
             let yaw = p.yaw.forward(&hs); // [T+1, B, Y]
             let rew = p.reward_out.forward(&p.reward_hidden.forward(&hs).relu()); // [T+1, B, 2]
             let est = Tensor::cat(&[&pos, &yaw.softmax(-1, kind)], -1); // [T+1, B, 3+Y]
@@ -603,8 +733,12 @@ impl Network {
             m.out.forward(&m.hidden1.forward(&m_in).relu()).sigmoid() // [T+1, B, S²]
         });
         let core_in = Tensor::cat(&core_parts, -1); // [T+1, B, core_in]
-        let (hs, h, cc) =
-            self.core.unroll(&core_in, &not_done, &initial.core_h.to_device(dev), &initial.core_c.to_device(dev)); // [T+1, B, 256]
+        let (hs, h, cc) = self.core.unroll(
+            &core_in,
+            &not_done,
+            &initial.core_h.to_device(dev),
+            &initial.core_c.to_device(dev),
+        ); // [T+1, B, 256]
         let policy_logits = self.policy.forward(&hs); // [T+1, B, A]
         let baseline = self.baseline.forward(&hs).squeeze_dim(-1); // [T+1, B]
         Ok(NetOutput {
@@ -614,7 +748,11 @@ impl Network {
             yaw_logits,
             local_map,
             reward_logits,
-            final_state: CoreState { core_h: h, core_c: cc, pose: pose_state },
+            final_state: CoreState {
+                core_h: h,
+                core_c: cc,
+                pose: pose_state,
+            },
         })
     }
 }

@@ -25,7 +25,12 @@ impl RmsProp {
                 (name, p, ms, mom)
             })
             .collect();
-        RmsProp { slots, decay, epsilon, momentum }
+        RmsProp {
+            slots,
+            decay,
+            epsilon,
+            momentum,
+        }
     }
 
     /// One update with the gradients currently stored in the parameters (`.grad()`):
@@ -92,7 +97,12 @@ mod tests {
             }
             let got: Vec<f64> = Vec::try_from(&p.detach()).unwrap();
             for i in 0..2 {
-                assert!((got[i] - theta[i]).abs() < 1e-14, "{} vs {}", got[i], theta[i]);
+                assert!(
+                    (got[i] - theta[i]).abs() < 1e-14,
+                    "{} vs {}",
+                    got[i],
+                    theta[i]
+                );
             }
         }
         let ms_t: Vec<f64> = Vec::try_from(&opt.state()[0].1).unwrap();

@@ -41,7 +41,11 @@ fn tiny_cfg(aux: AuxSet, weighting: Weighting) -> AgentConfig {
 fn batch(cfg: &AgentConfig, seed: i64, net: &Network) -> Batch {
     tch::manual_seed(seed);
     let opts = (Kind::Float, Device::Cpu);
-    let obs = Tensor::randint(256, [T1, B, cfg.obs_height, cfg.obs_width, 3], (Kind::Uint8, Device::Cpu));
+    let obs = Tensor::randint(
+        256,
+        [T1, B, cfg.obs_height, cfg.obs_width, 3],
+        (Kind::Uint8, Device::Cpu),
+    );
     let dones = Tensor::zeros([T1, B], (Kind::Bool, Device::Cpu));
     let _ = dones.get(2).get(1).fill_(1);
     let _ = dones.get(0).fill_(1);
@@ -63,8 +67,16 @@ fn batch(cfg: &AgentConfig, seed: i64, net: &Network) -> Batch {
         rewards,
         dones,
         positions: Some(Tensor::rand([T1, B, 3], opts) * 500.0 + 50.0),
-        yaw_bins: Some(Tensor::randint(s.yaw_bins, [T1, B], (Kind::Int64, Device::Cpu))),
-        local_maps: Some(Tensor::randint(2, [T1, B, cfg.map_size * cfg.map_size], opts)),
+        yaw_bins: Some(Tensor::randint(
+            s.yaw_bins,
+            [T1, B],
+            (Kind::Int64, Device::Cpu),
+        )),
+        local_maps: Some(Tensor::randint(
+            2,
+            [T1, B, cfg.map_size * cfg.map_size],
+            opts,
+        )),
         level_ids: Some(level_ids),
         initial_state: state,
     }
@@ -94,11 +106,25 @@ fn full_parameter_count() {
     assert_eq!(parameter_count(&vs), 2_125_480);
     // Plain IMPALA: encoder 982,592 + core (263+256)·1024 + 1024 + heads 1,799.
     let vs = nn::VarStore::new(Device::Cpu);
-    let plain = Network::new(&vs.root(), &AgentConfig { aux: AuxSet::none(), ..Default::default() }).unwrap();
+    let plain = Network::new(
+        &vs.root(),
+        &AgentConfig {
+            aux: AuxSet::none(),
+            ..Default::default()
+        },
+    )
+    .unwrap();
     assert_eq!(plain.parameter_count(), 1_516_871);
     // Stable names.
     let names: Vec<String> = vs.variables().into_keys().collect();
-    for n in ["encoder.section0.conv.weight", "encoder.section2.res1.conv1.bias", "encoder.linear.weight", "core.lstm.kernel", "heads.policy.weight", "heads.baseline.bias"] {
+    for n in [
+        "encoder.section0.conv.weight",
+        "encoder.section2.res1.conv1.bias",
+        "encoder.linear.weight",
+        "core.lstm.kernel",
+        "heads.policy.weight",
+        "heads.baseline.bias",
+    ] {
         assert!(names.iter().any(|x| x == n), "{n} missing in {names:?}");
     }
     // One full-size forward: shapes of every head.
@@ -108,7 +134,13 @@ fn full_parameter_count() {
     let obs = Tensor::randint(256, [2, 72, 96, 3], (Kind::Uint8, Device::Cpu));
     let z = Tensor::zeros([2], (Kind::Int64, Device::Cpu));
     let (out, state) = tch::no_grad(|| {
-        net.step(&obs, &z, &z.to_kind(Kind::Float), &z.ones_like().to_kind(Kind::Bool), &net.initial_state(2, Device::Cpu))
+        net.step(
+            &obs,
+            &z,
+            &z.to_kind(Kind::Float),
+            &z.ones_like().to_kind(Kind::Bool),
+            &net.initial_state(2, Device::Cpu),
+        )
     })
     .unwrap();
     assert_eq!(out.policy_logits.size(), [2, 6]);
@@ -134,32 +166,67 @@ fn step_by_step_equals_unroll_and_done_resets_state() {
     let learner = tiny_learner(&cfg, 3);
     let net = learner.network();
     let b = batch(&cfg, 11, net);
-    let out = net.unroll(&b.obs, &b.actions, &b.rewards, &b.dones, &b.initial_state).unwrap();
+    let out = net
+        .unroll(&b.obs, &b.actions, &b.rewards, &b.dones, &b.initial_state)
+        .unwrap();
     let mut state = b.initial_state.shallow_clone();
     for t in 0..T1 {
-        let (o, s) = net.step(&b.obs.get(t), &b.actions.get(t), &b.rewards.get(t), &b.dones.get(t), &state).unwrap();
+        let (o, s) = net
+            .step(
+                &b.obs.get(t),
+                &b.actions.get(t),
+                &b.rewards.get(t),
+                &b.dones.get(t),
+                &state,
+            )
+            .unwrap();
         assert!(max_abs_diff(&o.policy_logits, &out.policy_logits.get(t)) < 1e-12);
         assert!(max_abs_diff(&o.baseline, &out.baseline.get(t)) < 1e-12);
-        assert!(max_abs_diff(o.local_map.as_ref().unwrap(), &out.local_map.as_ref().unwrap().get(t)) < 1e-12);
-        assert!(max_abs_diff(o.position.as_ref().unwrap(), &out.position.as_ref().unwrap().get(t)) < 1e-12);
+        assert!(
+            max_abs_diff(
+                o.local_map.as_ref().unwrap(),
+                &out.local_map.as_ref().unwrap().get(t)
+            ) < 1e-12
+        );
+        assert!(
+            max_abs_diff(
+                o.position.as_ref().unwrap(),
+                &out.position.as_ref().unwrap().get(t)
+            ) < 1e-12
+        );
         state = s;
     }
     assert!(max_abs_diff(&state.core_h, &out.final_state.core_h) < 1e-12);
     // dones[0] is all true: the initial state must not matter at all.
     let zero = net.initial_state(B, Device::Cpu);
-    let out0 = net.unroll(&b.obs, &b.actions, &b.rewards, &b.dones, &zero).unwrap();
+    let out0 = net
+        .unroll(&b.obs, &b.actions, &b.rewards, &b.dones, &zero)
+        .unwrap();
     assert!(max_abs_diff(&out0.policy_logits, &out.policy_logits) < 1e-12);
     // Without the resets at step 0, the random initial state changes the outputs.
     let not_done = b.dones.zeros_like();
-    let out1 = net.unroll(&b.obs, &b.actions, &b.rewards, &not_done, &b.initial_state).unwrap();
+    let out1 = net
+        .unroll(&b.obs, &b.actions, &b.rewards, &not_done, &b.initial_state)
+        .unwrap();
     assert!(max_abs_diff(&out1.policy_logits.get(0), &out.policy_logits.get(0)) > 1e-6);
     // Row 1 is reset at step 2: from there on it equals a fresh unroll of steps 2.. from zeros.
     let tail = |x: &Tensor| x.narrow(0, 2, T1 - 2).narrow(1, 1, 1);
     let fresh = net
-        .unroll(&tail(&b.obs), &tail(&b.actions), &tail(&b.rewards), &tail(&b.dones), &net.initial_state(1, Device::Cpu))
+        .unroll(
+            &tail(&b.obs),
+            &tail(&b.actions),
+            &tail(&b.rewards),
+            &tail(&b.dones),
+            &net.initial_state(1, Device::Cpu),
+        )
         .unwrap();
     assert!(max_abs_diff(&fresh.policy_logits, &tail(&out.policy_logits)) < 1e-12);
-    assert!(max_abs_diff(fresh.position.as_ref().unwrap(), &tail(out.position.as_ref().unwrap())) < 1e-12);
+    assert!(
+        max_abs_diff(
+            fresh.position.as_ref().unwrap(),
+            &tail(out.position.as_ref().unwrap())
+        ) < 1e-12
+    );
 }
 
 #[test]
@@ -172,14 +239,28 @@ fn layouts_agree_with_the_fp32_reference() {
         (vs, net)
     };
     let (_v0, reference) = build(&cfg);
-    let (_v1, cl) = build(&AgentConfig { channels_last: true, ..cfg.clone() });
-    let (_v2, bf) = build(&AgentConfig { channels_last: true, bf16: true, ..cfg.clone() });
+    let (_v1, cl) = build(&AgentConfig {
+        channels_last: true,
+        ..cfg.clone()
+    });
+    let (_v2, bf) = build(&AgentConfig {
+        channels_last: true,
+        bf16: true,
+        ..cfg.clone()
+    });
     let b = batch(&cfg, 2, &reference);
-    let run = |n: &Network| tch::no_grad(|| n.unroll(&b.obs, &b.actions, &b.rewards, &b.dones, &b.initial_state).unwrap());
+    let run = |n: &Network| {
+        tch::no_grad(|| {
+            n.unroll(&b.obs, &b.actions, &b.rewards, &b.dones, &b.initial_state)
+                .unwrap()
+        })
+    };
     let (r, c, f) = (run(&reference), run(&cl), run(&bf));
     assert!(max_abs_diff(&r.policy_logits, &c.policy_logits) < 1e-5);
     assert!(max_abs_diff(&r.baseline, &c.baseline) < 1e-5);
-    let scale = f64::try_from(r.policy_logits.abs().max().to_kind(Kind::Double)).unwrap().max(1e-3);
+    let scale = f64::try_from(r.policy_logits.abs().max().to_kind(Kind::Double))
+        .unwrap()
+        .max(1e-3);
     let d = max_abs_diff(&r.policy_logits, &f.policy_logits);
     assert!(d < 0.05 * scale, "bf16 deviates by {d} (scale {scale})");
     assert_eq!(f.policy_logits.kind(), Kind::Float);
@@ -188,7 +269,7 @@ fn layouts_agree_with_the_fp32_reference() {
 /// Directional finite difference of `loss(θ)` along a random direction over `params`:
 /// returns (autograd Σ g·d, numeric (L(θ+εd) − L(θ−εd)) / 2ε).
 fn directional_check(params: &[Tensor], loss: &dyn Fn() -> Tensor) -> (f64, f64) {
-    let dirs: Vec<Tensor> = params.iter().map(|p| Tensor::randn_like(p)).collect();
+    let dirs: Vec<Tensor> = params.iter().map(Tensor::randn_like).collect();
     for p in params {
         p.shallow_clone().zero_grad();
     }
@@ -217,9 +298,15 @@ fn directional_check(params: &[Tensor], loss: &dyn Fn() -> Tensor) -> (f64, f64)
 }
 
 fn assert_close(name: &str, (a, n): (f64, f64)) {
-    assert!(a.abs() > 1e-8, "{name}: zero gradient, the check would be vacuous");
+    assert!(
+        a.abs() > 1e-8,
+        "{name}: zero gradient, the check would be vacuous"
+    );
     let rel = (a - n).abs() / a.abs().max(n.abs());
-    assert!(rel < 1e-5, "{name}: autograd {a} vs finite difference {n} (rel {rel})");
+    assert!(
+        rel < 1e-5,
+        "{name}: autograd {a} vs finite difference {n} (rel {rel})"
+    );
 }
 
 #[test]
@@ -228,28 +315,57 @@ fn gradient_checks_for_every_loss() {
     let cfg = tiny_cfg(AuxSet::all(), Weighting::Learned);
     let learner = tiny_learner(&cfg, 7);
     let b = batch(&cfg, 8, learner.network());
-    let net_params: Vec<Tensor> = learner.network().parameters().iter().map(|(_, t)| t.shallow_clone()).collect();
+    let net_params: Vec<Tensor> = learner
+        .network()
+        .parameters()
+        .iter()
+        .map(|(_, t)| t.shallow_clone())
+        .collect();
     tch::manual_seed(99);
     // IMPALA terms: V-trace targets are constants (no gradient), so hold them fixed here.
     let fixed = learner.losses(&b).unwrap().vtrace;
     let t = T1 - 1;
     let net = learner.network();
-    let out = || net.unroll(&b.obs, &b.actions, &b.rewards, &b.dones, &b.initial_state).unwrap();
+    let out = || {
+        net.unroll(&b.obs, &b.actions, &b.rewards, &b.dones, &b.initial_state)
+            .unwrap()
+    };
     let actions = b.actions.narrow(0, 1, t);
     assert_close(
         "policy",
         directional_check(&net_params, &|| {
-            losses::policy_gradient_loss(&out().policy_logits.narrow(0, 0, t), &actions, &fixed.pg_advantages, true)
+            losses::policy_gradient_loss(
+                &out().policy_logits.narrow(0, 0, t),
+                &actions,
+                &fixed.pg_advantages,
+                true,
+            )
         }),
     );
     assert_close(
         "baseline",
-        directional_check(&net_params, &|| losses::baseline_loss(&fixed.vs, &out().baseline.narrow(0, 0, t), true)),
+        directional_check(&net_params, &|| {
+            losses::baseline_loss(&fixed.vs, &out().baseline.narrow(0, 0, t), true)
+        }),
     );
-    assert_close("entropy", directional_check(&net_params, &|| losses::entropy_loss(&out().policy_logits, true)));
+    assert_close(
+        "entropy",
+        directional_check(&net_params, &|| {
+            losses::entropy_loss(&out().policy_logits, true)
+        }),
+    );
     // Auxiliary terms through the learner's own loss assembly.
     for term in AuxTerm::ALL {
-        let l = || learner.losses(&b).unwrap().aux.into_iter().find(|(x, _)| *x == term).unwrap().1;
+        let l = || {
+            learner
+                .losses(&b)
+                .unwrap()
+                .aux
+                .into_iter()
+                .find(|(x, _)| *x == term)
+                .unwrap()
+                .1
+        };
         assert_close(term.name(), directional_check(&net_params, &l));
     }
     // Learned weights α, β_i of (4-9) on the total loss.
@@ -261,13 +377,22 @@ fn gradient_checks_for_every_loss() {
         .map(|(_, t)| t)
         .collect();
     assert_eq!(weights.len(), 6);
-    assert_close("alpha/beta", directional_check(&weights, &|| learner.losses(&b).unwrap().total));
+    assert_close(
+        "alpha/beta",
+        directional_check(&weights, &|| learner.losses(&b).unwrap().total),
+    );
 }
 
 /// Trains one term alone (every other weight 0) and returns (first, last) value of that term.
 fn train_alone(term: &str) -> (f64, f64) {
     const LR: f64 = 0.003;
-    let zero = AuxLambdas { position: 0.0, yaw: 0.0, consistency: 0.0, map: 0.0, reward: 0.0 };
+    let zero = AuxLambdas {
+        position: 0.0,
+        yaw: 0.0,
+        consistency: 0.0,
+        map: 0.0,
+        reward: 0.0,
+    };
     let mut cfg = tiny_cfg(AuxSet::all(), Weighting::Fixed(zero));
     cfg.policy_cost = 0.0;
     cfg.baseline_cost = 0.0;
@@ -282,18 +407,37 @@ fn train_alone(term: &str) -> (f64, f64) {
             cfg.discount = 0.0;
         }
         "entropy" => cfg.entropy_cost = 1.0,
-        "position" => cfg.weighting = Weighting::Fixed(AuxLambdas { position: 1.0, ..zero }),
+        "position" => {
+            cfg.weighting = Weighting::Fixed(AuxLambdas {
+                position: 1.0,
+                ..zero
+            })
+        }
         "yaw" => cfg.weighting = Weighting::Fixed(AuxLambdas { yaw: 1.0, ..zero }),
-        "consistency" => cfg.weighting = Weighting::Fixed(AuxLambdas { consistency: 1.0, ..zero }),
+        "consistency" => {
+            cfg.weighting = Weighting::Fixed(AuxLambdas {
+                consistency: 1.0,
+                ..zero
+            })
+        }
         "map" => cfg.weighting = Weighting::Fixed(AuxLambdas { map: 1.0, ..zero }),
-        "reward" => cfg.weighting = Weighting::Fixed(AuxLambdas { reward: 1.0, ..zero }),
+        "reward" => {
+            cfg.weighting = Weighting::Fixed(AuxLambdas {
+                reward: 1.0,
+                ..zero
+            })
+        }
         other => panic!("unknown term {other}"),
     }
     tch::manual_seed(21);
     let mut learner = Learner::new(&cfg, Device::Cpu).unwrap();
     let b = batch(&cfg, 22, learner.network());
     let pick = |r: &UpdateReport| -> f64 {
-        r.metrics().into_iter().find(|(k, _)| k == &format!("losses/{term}")).unwrap().1
+        r.metrics()
+            .into_iter()
+            .find(|(k, _)| k == &format!("losses/{term}"))
+            .unwrap()
+            .1
     };
     let first = pick(&learner.update(&b, LR).unwrap());
     let mut last = first;
@@ -306,7 +450,16 @@ fn train_alone(term: &str) -> (f64, f64) {
 #[test]
 fn each_loss_decreases_when_trained_alone() {
     one_thread();
-    for term in ["policy", "baseline", "entropy", "position", "yaw", "consistency", "map", "reward"] {
+    for term in [
+        "policy",
+        "baseline",
+        "entropy",
+        "position",
+        "yaw",
+        "consistency",
+        "map",
+        "reward",
+    ] {
         let (first, last) = train_alone(term);
         assert!(last < first, "{term}: {first} → {last}");
     }
@@ -347,7 +500,13 @@ fn checkpoint_round_trip_is_bit_exact_and_corruption_is_an_error() {
     let mut c = Learner::new(&cfg, Device::Cpu).unwrap();
     c.load(&path).unwrap();
     assert_eq!(c.updates(), 2);
-    let run = |l: &Learner| tch::no_grad(|| l.network().unroll(&b.obs, &b.actions, &b.rewards, &b.dones, &b.initial_state).unwrap());
+    let run = |l: &Learner| {
+        tch::no_grad(|| {
+            l.network()
+                .unroll(&b.obs, &b.actions, &b.rewards, &b.dones, &b.initial_state)
+                .unwrap()
+        })
+    };
     let (oa, oc) = (run(&a), run(&c));
     assert!(oa.policy_logits.equal(&oc.policy_logits));
     assert!(oa.local_map.unwrap().equal(&oc.local_map.unwrap()));
@@ -362,12 +521,20 @@ fn checkpoint_round_trip_is_bit_exact_and_corruption_is_an_error() {
     let mut vs = nn::VarStore::new(Device::Cpu);
     let inference = Network::new(&vs.root(), &cfg).unwrap();
     load_network(&mut vs, &path).unwrap();
-    let o = tch::no_grad(|| inference.unroll(&b.obs, &b.actions, &b.rewards, &b.dones, &b.initial_state).unwrap());
+    let o = tch::no_grad(|| {
+        inference
+            .unroll(&b.obs, &b.actions, &b.rewards, &b.dones, &b.initial_state)
+            .unwrap()
+    });
     assert!(o.policy_logits.equal(&run(&a).policy_logits));
     let mut vs2 = nn::VarStore::new(Device::Cpu);
     let inference2 = Network::new(&vs2.root(), &cfg).unwrap();
     a.publish(&mut vs2).unwrap();
-    let o2 = tch::no_grad(|| inference2.unroll(&b.obs, &b.actions, &b.rewards, &b.dones, &b.initial_state).unwrap());
+    let o2 = tch::no_grad(|| {
+        inference2
+            .unroll(&b.obs, &b.actions, &b.rewards, &b.dones, &b.initial_state)
+            .unwrap()
+    });
     assert!(o2.policy_logits.equal(&o.policy_logits));
 
     // Corruption: a flipped byte near the end (tensor data), a truncation, garbage.
@@ -380,14 +547,21 @@ fn checkpoint_round_trip_is_bit_exact_and_corruption_is_an_error() {
     let before = run(&c).policy_logits;
     let e = c.load(&bad).unwrap_err();
     assert!(e.to_string().contains("checksum"), "{e}");
-    assert!(run(&c).policy_logits.equal(&before), "a failed load must not change the learner");
+    assert!(
+        run(&c).policy_logits.equal(&before),
+        "a failed load must not change the learner"
+    );
     std::fs::write(&bad, &bytes[..n / 2]).unwrap();
     assert!(matches!(c.load(&bad), Err(AgentError::Checkpoint { .. })));
     std::fs::write(&bad, b"not a checkpoint at all").unwrap();
     assert!(matches!(c.load(&bad), Err(AgentError::Checkpoint { .. })));
-    assert!(matches!(c.load(dir.path().join("missing.safetensors")), Err(AgentError::Checkpoint { .. })));
+    assert!(matches!(
+        c.load(dir.path().join("missing.safetensors")),
+        Err(AgentError::Checkpoint { .. })
+    ));
     // Another configuration: missing tensors.
-    let mut plain = Learner::new(&tiny_cfg(AuxSet::none(), Weighting::Learned), Device::Cpu).unwrap();
+    let mut plain =
+        Learner::new(&tiny_cfg(AuxSet::none(), Weighting::Learned), Device::Cpu).unwrap();
     let e = plain.load(&path).unwrap_err();
     assert!(e.to_string().contains("different configuration"), "{e}");
 }
@@ -400,7 +574,12 @@ fn non_finite_loss_skips_the_update() {
     let mut l = Learner::new(&cfg, Device::Cpu).unwrap();
     let mut b = batch(&cfg, 2, l.network());
     let _ = b.positions.as_mut().unwrap().get(1).get(1).fill_(f64::NAN);
-    let before: Vec<Tensor> = l.network().parameters().iter().map(|(_, t)| t.detach().copy()).collect();
+    let before: Vec<Tensor> = l
+        .network()
+        .parameters()
+        .iter()
+        .map(|(_, t)| t.detach().copy())
+        .collect();
     let e = l.update(&b, 0.01).unwrap_err();
     assert!(matches!(e, AgentError::NonFinite { .. }), "{e}");
     for ((_, p), q) in l.network().parameters().iter().zip(&before) {
@@ -419,19 +598,52 @@ fn bad_inputs_are_errors_naming_the_input() {
     let s = net.initial_state(2, Device::Cpu);
     let z = Tensor::zeros([2], (Kind::Int64, Device::Cpu));
     let obs = Tensor::zeros([2, 12, 15, 3], (Kind::Uint8, Device::Cpu));
-    let e = net.step(&obs, &z, &z.to_kind(Kind::Float), &z.to_kind(Kind::Bool), &s).unwrap_err();
+    let e = net
+        .step(
+            &obs,
+            &z,
+            &z.to_kind(Kind::Float),
+            &z.to_kind(Kind::Bool),
+            &s,
+        )
+        .unwrap_err();
     assert!(e.to_string().starts_with("obs"), "{e}");
     let obs = Tensor::zeros([2, 12, 16, 3], (Kind::Uint8, Device::Cpu));
-    let e = net.step(&obs, &(z.ones_like() * 9), &z.to_kind(Kind::Float), &z.to_kind(Kind::Bool), &s).unwrap_err();
+    let e = net
+        .step(
+            &obs,
+            &(z.ones_like() * 9),
+            &z.to_kind(Kind::Float),
+            &z.to_kind(Kind::Bool),
+            &s,
+        )
+        .unwrap_err();
     assert!(e.to_string().contains("prev_actions"), "{e}");
-    let e = net.step(&obs, &z, &z.to_kind(Kind::Float), &z.to_kind(Kind::Bool), &net.initial_state(3, Device::Cpu)).unwrap_err();
+    let e = net
+        .step(
+            &obs,
+            &z,
+            &z.to_kind(Kind::Float),
+            &z.to_kind(Kind::Bool),
+            &net.initial_state(3, Device::Cpu),
+        )
+        .unwrap_err();
     assert!(e.to_string().contains("initial core state"), "{e}");
     let mut b = batch(&cfg, 1, l.network());
     b.local_maps = None;
     let e = l.update(&b, 0.01).unwrap_err();
     assert!(e.to_string().contains("local_maps"), "{e}");
-    let bad_cfg = AgentConfig { discount: -0.1, ..cfg };
-    assert!(matches!(Learner::new(&bad_cfg, Device::Cpu), Err(AgentError::InvalidConfig { field: "discount", .. })));
+    let bad_cfg = AgentConfig {
+        discount: -0.1,
+        ..cfg
+    };
+    assert!(matches!(
+        Learner::new(&bad_cfg, Device::Cpu),
+        Err(AgentError::InvalidConfig {
+            field: "discount",
+            ..
+        })
+    ));
 }
 
 #[test]

@@ -19,7 +19,11 @@ pub struct VTraceClips {
 
 impl Default for VTraceClips {
     fn default() -> Self {
-        VTraceClips { rho_bar: 1.0, c_bar: 1.0, rho_bar_pg: 1.0 }
+        VTraceClips {
+            rho_bar: 1.0,
+            c_bar: 1.0,
+            rho_bar_pg: 1.0,
+        }
     }
 }
 
@@ -47,7 +51,10 @@ fn expect(what: &str, t: &Tensor, dims: &[i64]) -> Result<(), AgentError> {
 
 /// log π(a|x) of the taken actions: `logits` [T, B, A], `actions` i64 [T, B] → [T, B].
 pub fn action_log_probs(logits: &Tensor, actions: &Tensor) -> Tensor {
-    logits.log_softmax(-1, logits.kind()).gather(-1, &actions.unsqueeze(-1), false).squeeze_dim(-1)
+    logits
+        .log_softmax(-1, logits.kind())
+        .gather(-1, &actions.unsqueeze(-1), false)
+        .squeeze_dim(-1)
 }
 
 /// V-trace from behaviour (μ) and target (π) policy logits, as `vtrace.from_logits`.
@@ -80,8 +87,16 @@ pub fn vtrace_from_logits(
     expect("behaviour_logits", behaviour_logits, &s)?;
     expect("actions", actions, &s[..2])?;
     tch::no_grad(|| {
-        let log_rhos = action_log_probs(target_logits, actions) - action_log_probs(behaviour_logits, actions);
-        vtrace_from_importance_weights(&log_rhos, discounts, rewards, values, bootstrap_value, clips)
+        let log_rhos =
+            action_log_probs(target_logits, actions) - action_log_probs(behaviour_logits, actions);
+        vtrace_from_importance_weights(
+            &log_rhos,
+            discounts,
+            rewards,
+            values,
+            bootstrap_value,
+            clips,
+        )
     })
 }
 
@@ -97,7 +112,11 @@ pub fn vtrace_from_importance_weights(
 ) -> Result<VTraceReturns, AgentError> {
     let s = log_rhos.size();
     if s.len() != 2 {
-        return Err(AgentError::Shape { what: "log_rhos".into(), expected: "[T, B]".into(), got: format!("{s:?}") });
+        return Err(AgentError::Shape {
+            what: "log_rhos".into(),
+            expected: "[T, B]".into(),
+            got: format!("{s:?}"),
+        });
     }
     expect("discounts", discounts, &s)?;
     expect("rewards", rewards, &s)?;
@@ -116,8 +135,9 @@ pub fn vtrace_from_importance_weights(
         let rhos = log_rhos.exp(); // ρ_s = π/μ
         let clipped_rhos = rhos.clamp_max(clips.rho_bar); // min(ρ̄, ρ_s)
         let cs = rhos.clamp_max(clips.c_bar); // c_i = min(c̄, ρ_i)
-        // V(x_{t+1}), bootstrapping from V(x_T) at the end: [T, B]
-        let values_t_plus_1 = Tensor::cat(&[values.narrow(0, 1, t_len - 1), bootstrap.unsqueeze(0)], 0);
+                                              // V(x_{t+1}), bootstrapping from V(x_T) at the end: [T, B]
+        let values_t_plus_1 =
+            Tensor::cat(&[values.narrow(0, 1, t_len - 1), bootstrap.unsqueeze(0)], 0);
         // δ_t V = ρ_t (r_t + γ_t V(x_{t+1}) − V(x_t)) (2-6)
         let deltas = &clipped_rhos * (&rewards + &discounts * &values_t_plus_1 - &values);
         // v_s − V(x_s) = Σ_{t≥s} (Π_{i<t} γ_i c_i) δ_t, by the backward recursion
@@ -130,15 +150,21 @@ pub fn vtrace_from_importance_weights(
         }
         accs.reverse();
         let vs = Tensor::stack(&accs, 0) + &values; // [T, B]
-        // v_{s+1}, with v_T = V(x_T)
+                                                    // v_{s+1}, with v_T = V(x_T)
         let vs_t_plus_1 = Tensor::cat(&[vs.narrow(0, 1, t_len - 1), bootstrap.unsqueeze(0)], 0);
         // min(ρ̄_pg, ρ_s)(r_s + γ_s v_{s+1} − V(x_s)) (2-5)
-        let pg_advantages = rhos.clamp_max(clips.rho_bar_pg) * (&rewards + &discounts * &vs_t_plus_1 - &values);
-        Ok(VTraceReturns { vs, pg_advantages, log_rhos })
+        let pg_advantages =
+            rhos.clamp_max(clips.rho_bar_pg) * (&rewards + &discounts * &vs_t_plus_1 - &values);
+        Ok(VTraceReturns {
+            vs,
+            pg_advantages,
+            log_rhos,
+        })
     })
 }
 
 #[cfg(test)]
+#[allow(clippy::needless_range_loop)] // the slow references read best with indices
 mod tests {
     use super::*;
     use tch::{Device, Kind};
@@ -155,7 +181,13 @@ mod tests {
     ) -> (Vec<Vec<f64>>, Vec<Vec<f64>>) {
         let t_len = log_rhos.len();
         let b = bootstrap.len();
-        let v = |t: usize, j: usize| if t < t_len { values[t][j] } else { bootstrap[j] };
+        let v = |t: usize, j: usize| {
+            if t < t_len {
+                values[t][j]
+            } else {
+                bootstrap[j]
+            }
+        };
         let mut vs = vec![vec![0.0; b]; t_len];
         for j in 0..b {
             for s in 0..t_len {
@@ -175,7 +207,11 @@ mod tests {
         let mut pg = vec![vec![0.0; b]; t_len];
         for j in 0..b {
             for s in 0..t_len {
-                let next = if s + 1 < t_len { vs[s + 1][j] } else { bootstrap[j] };
+                let next = if s + 1 < t_len {
+                    vs[s + 1][j]
+                } else {
+                    bootstrap[j]
+                };
                 let rho = log_rhos[s][j].exp().min(clips.rho_bar_pg);
                 pg[s][j] = rho * (rewards[s][j] + discounts[s][j] * next - values[s][j]);
             }
@@ -198,33 +234,55 @@ mod tests {
     struct Lcg(u64);
     impl Lcg {
         fn next(&mut self) -> f64 {
-            self.0 = self.0.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+            self.0 = self
+                .0
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
             (self.0 >> 11) as f64 / (1u64 << 53) as f64
         }
     }
 
     #[test]
     fn matches_direct_sum_where_clips_bind() {
-        let clips = VTraceClips { rho_bar: 3.7, c_bar: 1.0, rho_bar_pg: 2.2 };
+        let clips = VTraceClips {
+            rho_bar: 3.7,
+            c_bar: 1.0,
+            rho_bar_pg: 2.2,
+        };
         for &(t_len, b) in &[(1usize, 1usize), (5, 3), (17, 4)] {
             let mut g = Lcg(42 + t_len as u64);
             // ρ spread log-uniformly over [0.08, 12] (golden-ratio sequence, so every range
             // is hit: some ρ above ρ̄ = 3.7, between ρ̄_pg and ρ̄, and far below c̄ = 1)
             let (lo, hi) = ((0.08f64).ln(), (12.0f64).ln());
             let log_rhos: Vec<Vec<f64>> = (0..t_len)
-                .map(|t| (0..b).map(|j| lo + ((t * b + j) as f64 * 0.618_034 + 0.1).fract() * (hi - lo)).collect())
+                .map(|t| {
+                    (0..b)
+                        .map(|j| lo + ((t * b + j) as f64 * 0.618_034 + 0.1).fract() * (hi - lo))
+                        .collect()
+                })
                 .collect();
             // per-batch discount levels, with episode ends (γ_t = 0) inside the trajectory
             let gammas: Vec<f64> = (0..b).map(|j| 0.9 + 0.03 * j as f64).collect();
             let discounts: Vec<Vec<f64>> = (0..t_len)
-                .map(|t| (0..b).map(|j| if (t + j) % 4 == 2 { 0.0 } else { gammas[j] }).collect())
+                .map(|t| {
+                    (0..b)
+                        .map(|j| if (t + j) % 4 == 2 { 0.0 } else { gammas[j] })
+                        .collect()
+                })
                 .collect();
-            let rewards: Vec<Vec<f64>> = (0..t_len).map(|_| (0..b).map(|_| g.next() * 2.0 - 1.0).collect()).collect();
-            let values: Vec<Vec<f64>> = (0..t_len).map(|_| (0..b).map(|_| g.next() * 4.0 - 2.0).collect()).collect();
+            let rewards: Vec<Vec<f64>> = (0..t_len)
+                .map(|_| (0..b).map(|_| g.next() * 2.0 - 1.0).collect())
+                .collect();
+            let values: Vec<Vec<f64>> = (0..t_len)
+                .map(|_| (0..b).map(|_| g.next() * 4.0 - 2.0).collect())
+                .collect();
             let bootstrap: Vec<f64> = (0..b).map(|_| g.next()).collect();
             let spread: Vec<f64> = log_rhos.iter().flatten().map(|l| l.exp()).collect();
             if t_len * b > 10 {
-                assert!(spread.iter().any(|&r| r > 3.7) && spread.iter().any(|&r| (2.2..3.7).contains(&r)));
+                assert!(
+                    spread.iter().any(|&r| r > 3.7)
+                        && spread.iter().any(|&r| (2.2..3.7).contains(&r))
+                );
                 assert!(spread.iter().any(|&r| r < 0.2));
             }
             let out = vtrace_from_importance_weights(
@@ -252,11 +310,17 @@ mod tests {
         // π = μ: v_s = Σ_{t=s}^{T−1} (Π_{i<t} γ_i) r_t + (Π γ) V(x_T), the n-step Bellman target.
         let (t_len, b) = (6usize, 2usize);
         let logits = Tensor::randn([t_len as i64, b as i64, 4], (Kind::Double, Device::Cpu));
-        let actions = Tensor::from_slice(&[0i64, 1, 2, 3, 0, 1, 2, 3, 1, 1, 0, 2]).view([t_len as i64, b as i64]);
+        let actions = Tensor::from_slice(&[0i64, 1, 2, 3, 0, 1, 2, 3, 1, 1, 0, 2])
+            .view([t_len as i64, b as i64]);
         let rewards = Tensor::randn([t_len as i64, b as i64], (Kind::Double, Device::Cpu));
         let values = Tensor::randn([t_len as i64, b as i64], (Kind::Double, Device::Cpu));
-        let disc_v: Vec<Vec<f64>> =
-            (0..t_len).map(|t| (0..b).map(|j| if t == 3 && j == 1 { 0.0 } else { 0.97 }).collect()).collect();
+        let disc_v: Vec<Vec<f64>> = (0..t_len)
+            .map(|t| {
+                (0..b)
+                    .map(|j| if t == 3 && j == 1 { 0.0 } else { 0.97 })
+                    .collect()
+            })
+            .collect();
         let bootstrap = Tensor::from_slice(&[0.5f64, -1.5]);
         let out = vtrace_from_logits(
             &logits,
@@ -281,7 +345,11 @@ mod tests {
                     disc *= disc_v[t][j];
                 }
                 ret += disc * boot[j];
-                assert!((vs[s][j] - ret).abs() < 1e-9, "s={s} j={j}: {} vs {ret}", vs[s][j]);
+                assert!(
+                    (vs[s][j] - ret).abs() < 1e-9,
+                    "s={s} j={j}: {} vs {ret}",
+                    vs[s][j]
+                );
             }
         }
         assert!(f64::try_from(out.log_rhos.abs().max()).unwrap() < 1e-12);
@@ -290,11 +358,25 @@ mod tests {
     #[test]
     fn wrong_shapes_are_named() {
         let z = Tensor::zeros([3, 2], (Kind::Float, Device::Cpu));
-        let err = vtrace_from_importance_weights(&z, &z, &z.narrow(0, 0, 2), &z, &Tensor::zeros([2], (Kind::Float, Device::Cpu)), VTraceClips::default())
-            .unwrap_err();
+        let err = vtrace_from_importance_weights(
+            &z,
+            &z,
+            &z.narrow(0, 0, 2),
+            &z,
+            &Tensor::zeros([2], (Kind::Float, Device::Cpu)),
+            VTraceClips::default(),
+        )
+        .unwrap_err();
         assert!(err.to_string().contains("rewards"), "{err}");
-        let err = vtrace_from_importance_weights(&z, &z, &z, &z, &Tensor::zeros([3], (Kind::Float, Device::Cpu)), VTraceClips::default())
-            .unwrap_err();
+        let err = vtrace_from_importance_weights(
+            &z,
+            &z,
+            &z,
+            &z,
+            &Tensor::zeros([3], (Kind::Float, Device::Cpu)),
+            VTraceClips::default(),
+        )
+        .unwrap_err();
         assert!(err.to_string().contains("bootstrap_value"), "{err}");
     }
 }
