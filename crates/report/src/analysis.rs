@@ -52,26 +52,48 @@ pub(crate) fn labels<'a>(runs: impl IntoIterator<Item = &'a Run>) -> Vec<String>
 
 /// Per seed: the smoothed curve on `grid`, seeds ascending.
 fn seed_curves(runs: &[&Run], grid: &[f64], window: f64) -> Vec<(u64, Vec<Option<f64>>)> {
-    let mut seeds: Vec<(u64, Vec<Option<f64>>)> =
-        runs.iter().map(|r| (r.meta.seed, stats::smooth(&r.episodes, grid, window))).collect();
+    let mut seeds: Vec<(u64, Vec<Option<f64>>)> = runs
+        .iter()
+        .map(|r| (r.meta.seed, stats::smooth(&r.episodes, grid, window)))
+        .collect();
     seeds.sort_by_key(|s| s.0);
     seeds
 }
 
 /// Mean learning curves of single-stage runs; all labels share one frame grid that ends at
 /// the last episode of the longest run.
-pub(crate) fn learning_curves(runs: &[&Run], all_labels: &[String], smoothing: &Smoothing) -> (Vec<LabelCurve>, f64) {
-    let end = runs.iter().map(|r| r.episodes[r.episodes.len() - 1].0).fold(0.0, f64::max);
-    let (grid, window) = (stats::grid(end, smoothing.points), smoothing.window_for(end));
+pub(crate) fn learning_curves(
+    runs: &[&Run],
+    all_labels: &[String],
+    smoothing: &Smoothing,
+) -> (Vec<LabelCurve>, f64) {
+    let end = runs
+        .iter()
+        .map(|r| r.episodes[r.episodes.len() - 1].0)
+        .fold(0.0, f64::max);
+    let (grid, window) = (
+        stats::grid(end, smoothing.points),
+        smoothing.window_for(end),
+    );
     let curves = labels(runs.iter().copied())
         .into_iter()
         .map(|label| {
-            let mine: Vec<&Run> = runs.iter().copied().filter(|r| r.meta.label == label).collect();
+            let mine: Vec<&Run> = runs
+                .iter()
+                .copied()
+                .filter(|r| r.meta.label == label)
+                .collect();
             let seeds = seed_curves(&mine, &grid, window);
             let values: Vec<Vec<Option<f64>>> = seeds.iter().map(|s| s.1.clone()).collect();
             let mean = stats::band(&values, smoothing.band);
             let colour = all_labels.iter().position(|l| *l == label).unwrap_or(0);
-            LabelCurve { label, colour, x: grid.clone(), seeds, mean }
+            LabelCurve {
+                label,
+                colour,
+                x: grid.clone(),
+                seeds,
+                mean,
+            }
         })
         .collect();
     (curves, window)
@@ -96,7 +118,11 @@ pub(crate) fn curriculum_curves(
     let mut offset = 0.0;
     for &stage in &stages {
         starts.push((offset, stage));
-        offset += runs.iter().filter(|r| r.meta.stage == Some(stage)).map(|r| r.length).fold(0.0, f64::max);
+        offset += runs
+            .iter()
+            .filter(|r| r.meta.stage == Some(stage))
+            .map(|r| r.length)
+            .fold(0.0, f64::max);
     }
     let total = offset;
     let curves = labels(runs.iter().copied())
@@ -104,13 +130,17 @@ pub(crate) fn curriculum_curves(
         .map(|label| {
             let mut x = Vec::new();
             let mut mean = Vec::new();
-            let mut per_seed: Vec<(u64, Vec<Option<f64>>)> = seeds.iter().map(|&s| (s, Vec::new())).collect();
+            let mut per_seed: Vec<(u64, Vec<Option<f64>>)> =
+                seeds.iter().map(|&s| (s, Vec::new())).collect();
             for (k, &(start, stage)) in starts.iter().enumerate() {
                 let length = starts.get(k + 1).map_or(total, |s| s.0) - start;
                 let points = ((smoothing.points as f64 * length / total).round() as usize).max(10);
                 let grid = stats::grid(length, points);
-                let mine: Vec<&Run> =
-                    runs.iter().copied().filter(|r| r.meta.label == label && r.meta.stage == Some(stage)).collect();
+                let mine: Vec<&Run> = runs
+                    .iter()
+                    .copied()
+                    .filter(|r| r.meta.label == label && r.meta.stage == Some(stage))
+                    .collect();
                 let curves = seed_curves(&mine, &grid, smoothing.window_for(length));
                 let values: Vec<Vec<Option<f64>>> = curves.iter().map(|c| c.1.clone()).collect();
                 // The gap point at the stage start breaks lines between stages.
@@ -128,7 +158,13 @@ pub(crate) fn curriculum_curves(
             }
             per_seed.retain(|s| s.1.iter().any(Option::is_some));
             let colour = all_labels.iter().position(|l| *l == label).unwrap_or(0);
-            LabelCurve { label, colour, x, seeds: per_seed, mean }
+            LabelCurve {
+                label,
+                colour,
+                x,
+                seeds: per_seed,
+                mean,
+            }
         })
         .collect();
     (curves, starts)
@@ -147,12 +183,19 @@ pub(crate) struct ThresholdRow {
 }
 
 /// Threshold crossings of every curve and their saving against `reference`.
-pub(crate) fn threshold_rows(curves: &[LabelCurve], threshold: f64, reference: &str) -> Vec<ThresholdRow> {
+pub(crate) fn threshold_rows(
+    curves: &[LabelCurve],
+    threshold: f64,
+    reference: &str,
+) -> Vec<ThresholdRow> {
     let crossing = |c: &LabelCurve| {
         let means: Vec<Option<f64>> = c.mean.iter().map(|p| p.map(|p| p.mean)).collect();
         stats::frames_to_threshold(&c.x, &means, threshold)
     };
-    let reference = curves.iter().find(|c| c.label == reference).and_then(crossing);
+    let reference = curves
+        .iter()
+        .find(|c| c.label == reference)
+        .and_then(crossing);
     curves
         .iter()
         .map(|c| {
@@ -161,7 +204,11 @@ pub(crate) fn threshold_rows(curves: &[LabelCurve], threshold: f64, reference: &
                 label: c.label.clone(),
                 colour: c.colour,
                 frames,
-                seeds: c.seeds.iter().map(|s| stats::frames_to_threshold(&c.x, &s.1, threshold)).collect(),
+                seeds: c
+                    .seeds
+                    .iter()
+                    .map(|s| stats::frames_to_threshold(&c.x, &s.1, threshold))
+                    .collect(),
                 saving: reference.zip(frames).map(|(r, f)| stats::saving(r, f)),
             }
         })
@@ -210,11 +257,18 @@ pub(crate) fn task_boxes(evals: &Evals) -> Vec<TaskBoxes> {
                 .filter_map(|a| {
                     let stats = stats::box_stats(&a.run_means)?;
                     let colour = all_agents.iter().position(|n| *n == a.agent).unwrap_or(0);
-                    Some(AgentBox { agent: a.agent.clone(), colour, stats })
+                    Some(AgentBox {
+                        agent: a.agent.clone(),
+                        colour,
+                        stats,
+                    })
                 })
                 .collect();
             boxes.sort_by_key(|b| (agent_rank(&b.agent), b.colour));
-            TaskBoxes { task: task.clone(), agents: boxes }
+            TaskBoxes {
+                task: task.clone(),
+                agents: boxes,
+            }
         })
         .filter(|t| !t.agents.is_empty())
         .collect()
@@ -229,7 +283,10 @@ pub(crate) struct MazeMap {
 impl MazeMap {
     /// Parses an entity layer; `None` when it has no rows. Short rows are padded with wall.
     pub fn parse(text: &str) -> Option<Self> {
-        let walls: Vec<Vec<bool>> = text.lines().map(|l| l.chars().map(|c| c == '*').collect()).collect();
+        let walls: Vec<Vec<bool>> = text
+            .lines()
+            .map(|l| l.chars().map(|c| c == '*').collect())
+            .collect();
         let width = walls.iter().map(Vec::len).max().filter(|&w| w > 0)?;
         Some(Self { walls, width })
     }
@@ -257,9 +314,25 @@ mod tests {
     use super::*;
     use crate::schema::ExperimentRun;
 
-    fn run(label: &str, seed: u64, stage: Option<u32>, episodes: Vec<(f64, f64)>, length: f64) -> Run {
-        let meta = ExperimentRun { dir: String::new(), label: label.into(), variant: String::new(), seed, stage };
-        Run { meta, episodes, length }
+    fn run(
+        label: &str,
+        seed: u64,
+        stage: Option<u32>,
+        episodes: Vec<(f64, f64)>,
+        length: f64,
+    ) -> Run {
+        let meta = ExperimentRun {
+            dir: String::new(),
+            label: label.into(),
+            variant: String::new(),
+            seed,
+            stage,
+        };
+        Run {
+            meta,
+            episodes,
+            length,
+        }
     }
 
     #[test]
@@ -270,7 +343,11 @@ mod tests {
             run("c", 1, Some(2), vec![(40.0, 5.0), (80.0, 6.0)], 80.0),
         ];
         let refs: Vec<&Run> = runs.iter().collect();
-        let smoothing = Smoothing { points: 20, window: Some(1000.0), band: Band::MinMax };
+        let smoothing = Smoothing {
+            points: 20,
+            window: Some(1000.0),
+            band: Band::MinMax,
+        };
         let (curves, starts) = curriculum_curves(&refs, &["c".to_string()], &smoothing);
         assert_eq!(starts, vec![(0.0, 1), (120.0, 2)]);
         let c = &curves[0];
@@ -281,7 +358,14 @@ mod tests {
         assert_eq!(c.mean.last().unwrap().unwrap().mean, 5.5);
         // End of stage 1: both seeds, window covers everything: (1+2)/2 and (3+4)/2.
         let end1 = c.x.iter().position(|&x| x == 120.0).unwrap();
-        assert_eq!(c.mean[end1].unwrap(), BandPoint { mean: 2.5, lo: 1.5, hi: 3.5 });
+        assert_eq!(
+            c.mean[end1].unwrap(),
+            BandPoint {
+                mean: 2.5,
+                lo: 1.5,
+                hi: 3.5
+            }
+        );
     }
 
     #[test]
@@ -291,9 +375,21 @@ mod tests {
             colour: 0,
             x: vec![1.0, 2.0, 3.0, 4.0],
             seeds: vec![(1, ys.map(Some).to_vec())],
-            mean: ys.map(|y| Some(BandPoint { mean: y, lo: y, hi: y })).to_vec(),
+            mean: ys
+                .map(|y| {
+                    Some(BandPoint {
+                        mean: y,
+                        lo: y,
+                        hi: y,
+                    })
+                })
+                .to_vec(),
         };
-        let curves = [curve("IMPALA", [0.0, 2.0, 4.0, 8.0]), curve("LM", [0.0, 8.0, 9.0, 9.0]), curve("bad", [0.0; 4])];
+        let curves = [
+            curve("IMPALA", [0.0, 2.0, 4.0, 8.0]),
+            curve("LM", [0.0, 8.0, 9.0, 9.0]),
+            curve("bad", [0.0; 4]),
+        ];
         let rows = threshold_rows(&curves, 8.0, "IMPALA");
         assert_eq!(rows[0].frames, Some(4.0));
         assert_eq!(rows[1].frames, Some(2.0));

@@ -44,20 +44,34 @@
 //! World coordinates (ENV_SPEC §3): the centre of cell (row, col) of an H-row maze is
 //! x = 100·col + 50, y = 100·(H−1−row) + 50; row 0 = first text line = north.
 //!
-//! # Figures (into `DIR/figures/` unless told otherwise)
-//! 1. `learning_curves`: mean over seeds per label with a min–max or ±1 sample-std band
-//!    ([`Band`]); x = frames, y = return smoothed by [`stats::smooth`] (mean of the episodes
-//!    that finished in the trailing window of frames).
-//! 2. `seeds`: one panel per seed with every label's smoothed curve (Appendix B-1/B-2).
-//! 3. `frames_to_threshold`: frames at which each label's mean curve first reaches the
-//!    threshold (linear interpolation), and the saving relative to the reference label.
-//! 4. `curriculum`: the curve across stages on cumulative frames, stage boundaries dashed.
-//! 5. `eval_boxes`: per test a box plot of per-run mean returns per agent (Figure 5-5).
-//! 6. `trajectory_<task>_<agent>_<k>`: the path over the first level's map coloured by time,
-//!    start marker, found targets filled and missed ones hollow (Appendix B-3).
+//! # Figures (PNG + SVG each, into `DIR/figures/` unless [`ReportOptions::out`] says otherwise)
+//! Curves live on a grid of [`ReportOptions::points`] frame counts up to the last episode of
+//! the longest run. At each grid point g a seed's value is [`stats::smooth`]: the mean return
+//! of the episodes that finished in the trailing window (g − w, g], w = [`ReportOptions::window`]
+//! (default: the grid's end / 50). A label's mean (and [`Band`]: min–max over seeds by
+//! default, or ±1 sample std) is drawn only where every seed has a value.
+//! 1. `learning_curves` (Figures 5-2, 5-3): mean and band per label, threshold dashed.
+//! 2. `seeds` (Appendix B-1, B-2): one panel per seed with every label's curve.
+//! 3. `frames_to_threshold`: frames at which each label's mean curve first reaches
+//!    [`ReportOptions::threshold`] (default 8; linear interpolation between grid points),
+//!    single seeds as dots, and the saving `1 − frames/frames_ref` against the reference label
+//!    (`"IMPALA"` if present, else the first) — the thesis's "40 % fewer samples to return 8".
+//! 4. `curriculum` (Figure 5-4): stage s is smoothed on its own and shifted by the summed
+//!    lengths of the stages before it (a stage's length: its longest seed's last learner
+//!    `frames`, or last episode); stage starts dashed.
+//! 5. `eval_boxes` (Figure 5-5): one panel per test, one Tukey box per agent over the per-run
+//!    mean returns (quartiles by linear interpolation, whiskers at 1.5 IQR, × = mean);
+//!    trained agents first, then human, frontier, random.
+//! 6. `trajectory_<task>_<agent>_<k>` (Appendix B-3): for the [`ReportOptions::trajectories`]
+//!    highest-return episodes of each (test, agent), the first level's path over its map
+//!    (walls dark, floor light), coloured by agent step (viridis), start ▲, end ■, found
+//!    targets filled, missed ones hollow.
 //!
-//! A figure without inputs is skipped with a note; a missing `DIR` or a malformed file is
-//! an error naming the file and line.
+//! [`Report::tables`] holds per label the final mean return and frames to the threshold,
+//! per curriculum stage the final mean return, per (test, agent) the median and mean of the
+//! run means. An absent input (no `experiment.json`, no eval files, a run without
+//! `metrics/episodes.jsonl`) skips what needs it with a note in [`Report::notes`]; a missing
+//! `DIR` or a malformed file is a [`ReportError`] naming the file and line.
 //!
 //! # Example
 //! ```no_run
@@ -78,8 +92,8 @@ pub mod stats;
 
 pub use error::ReportError;
 pub use report::{build_report, CurveSummary, EvalSummary, Report, ReportOptions};
-pub use stats::Band;
 pub use schema::{
     EpisodeRecord, EvalEpisode, EvalFile, EvalRun, ExperimentFile, ExperimentRun, HumanEpisode,
     LearnerRecord, Target, Waypoint,
 };
+pub use stats::Band;

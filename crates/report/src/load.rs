@@ -52,7 +52,10 @@ pub(crate) struct AgentResults {
 pub(crate) type Evals = BTreeMap<String, Vec<AgentResults>>;
 
 fn read(path: &Path) -> Result<String, ReportError> {
-    fs::read_to_string(path).map_err(|source| ReportError::Io { path: path.into(), source })
+    fs::read_to_string(path).map_err(|source| ReportError::Io {
+        path: path.into(),
+        source,
+    })
 }
 
 /// One JSON document.
@@ -81,17 +84,26 @@ fn read_jsonl<T: DeserializeOwned>(path: &Path) -> Result<Vec<T>, ReportError> {
 }
 
 /// `DIR/experiment.json` and its runs; `None` (with a note) when there is none.
-pub(crate) fn experiment(dir: &Path, notes: &mut Vec<String>) -> Result<Option<Experiment>, ReportError> {
+pub(crate) fn experiment(
+    dir: &Path,
+    notes: &mut Vec<String>,
+) -> Result<Option<Experiment>, ReportError> {
     let path = dir.join(EXPERIMENT_FILE);
     if !path.is_file() {
-        notes.push(format!("no {}: learning-curve figures skipped", path.display()));
+        notes.push(format!(
+            "no {}: learning-curve figures skipped",
+            path.display()
+        ));
         return Ok(None);
     }
     let file: ExperimentFile = read_json(&path)?;
     let mut runs = Vec::with_capacity(file.runs.len());
     for meta in file.runs {
         if meta.label.trim().is_empty() {
-            let message = format!("run `{}` has an empty label; give every run a legend label", meta.dir);
+            let message = format!(
+                "run `{}` has an empty label; give every run a legend label",
+                meta.dir
+            );
             return Err(ReportError::Invalid { path, message });
         }
         let run_dir = dir.join(&meta.dir);
@@ -105,16 +117,26 @@ pub(crate) fn experiment(dir: &Path, notes: &mut Vec<String>) -> Result<Option<E
             .map(|e| (e.frames as f64, e.ret))
             .collect();
         if episodes.is_empty() {
-            notes.push(format!("{} has no episodes yet: run left out", episodes_path.display()));
+            notes.push(format!(
+                "{} has no episodes yet: run left out",
+                episodes_path.display()
+            ));
             continue;
         }
         episodes.sort_by(|a, b| a.0.total_cmp(&b.0));
         let length = last_learner_frames(&run_dir.join(LEARNER_FILE))?
             .unwrap_or(0.0)
             .max(episodes[episodes.len() - 1].0);
-        runs.push(Run { meta, episodes, length });
+        runs.push(Run {
+            meta,
+            episodes,
+            length,
+        });
     }
-    Ok(Some(Experiment { name: file.name, runs }))
+    Ok(Some(Experiment {
+        name: file.name,
+        runs,
+    }))
 }
 
 /// `frames` of the last line of `metrics/learner.jsonl`, if the file exists and has lines.
@@ -138,7 +160,10 @@ pub(crate) fn evals(dir: &Path, notes: &mut Vec<String>) -> Result<Evals, Report
         Ok(entries) => entries
             .map(|e| e.map(|e| e.path()))
             .collect::<Result<_, _>>()
-            .map_err(|source| ReportError::Io { path: eval_dir.clone(), source })?,
+            .map_err(|source| ReportError::Io {
+                path: eval_dir.clone(),
+                source,
+            })?,
         Err(_) => Vec::new(),
     };
     files.retain(|p| p.extension().is_some_and(|e| e == "json") && p.is_file());
@@ -155,7 +180,12 @@ pub(crate) fn evals(dir: &Path, notes: &mut Vec<String>) -> Result<Evals, Report
                 if human {
                     results.run_means.push(e.ret);
                 }
-                let played = Played { ret: e.ret, maze: e.maze, trajectory: e.trajectory, targets: e.targets };
+                let played = Played {
+                    ret: e.ret,
+                    maze: e.maze,
+                    trajectory: e.trajectory,
+                    targets: e.targets,
+                };
                 results.episodes.push(played);
             }
         }
@@ -165,7 +195,12 @@ pub(crate) fn evals(dir: &Path, notes: &mut Vec<String>) -> Result<Evals, Report
         for e in read_jsonl::<HumanEpisode>(&human_path)? {
             let results = agent_entry(&mut evals, &e.task, HUMAN_AGENT);
             results.run_means.push(e.ret);
-            results.episodes.push(Played { ret: e.ret, maze: e.maze, trajectory: e.trajectory, targets: e.targets });
+            results.episodes.push(Played {
+                ret: e.ret,
+                maze: e.maze,
+                trajectory: e.trajectory,
+                targets: e.targets,
+            });
         }
     }
     if evals.is_empty() {
@@ -183,7 +218,11 @@ fn agent_entry<'a>(evals: &'a mut Evals, task: &str, agent: &str) -> &'a mut Age
     let i = match agents.iter().position(|a| a.agent == agent) {
         Some(i) => i,
         None => {
-            agents.push(AgentResults { agent: agent.to_string(), run_means: Vec::new(), episodes: Vec::new() });
+            agents.push(AgentResults {
+                agent: agent.to_string(),
+                run_means: Vec::new(),
+                episodes: Vec::new(),
+            });
             agents.len() - 1
         }
     };

@@ -6,7 +6,9 @@ use std::path::{Path, PathBuf};
 
 use crate::analysis::{self, LabelCurve, MazeMap, Smoothing};
 use crate::load::{self, Evals, Run};
-use crate::plot::{self, BoxesFigure, CurvesFigure, SeedsFigure, ThresholdFigure, TrajectoryFigure};
+use crate::plot::{
+    self, BoxesFigure, CurvesFigure, SeedsFigure, ThresholdFigure, TrajectoryFigure,
+};
 use crate::schema::EXPERIMENT_FILE;
 use crate::stats::Band;
 use crate::ReportError;
@@ -105,10 +107,25 @@ pub fn build_report(options: &ReportOptions) -> Result<Report, ReportError> {
     let mut notes = Vec::new();
     let experiment = load::experiment(dir, &mut notes)?;
     let evals = load::evals(dir, &mut notes)?;
-    std::fs::create_dir_all(&out).map_err(|source| ReportError::Io { path: out.clone(), source })?;
-    let mut report = Report { files: Vec::new(), notes, tables: String::new(), curves: Vec::new(), evals: Vec::new() };
+    std::fs::create_dir_all(&out).map_err(|source| ReportError::Io {
+        path: out.clone(),
+        source,
+    })?;
+    let mut report = Report {
+        files: Vec::new(),
+        notes,
+        tables: String::new(),
+        curves: Vec::new(),
+        evals: Vec::new(),
+    };
     if let Some(experiment) = experiment {
-        curve_figures(options, &experiment.name, &experiment.runs, &out, &mut report)?;
+        curve_figures(
+            options,
+            &experiment.name,
+            &experiment.runs,
+            &out,
+            &mut report,
+        )?;
     }
     if !evals.is_empty() {
         eval_figures(options, &evals, &out, &mut report)?;
@@ -122,7 +139,10 @@ fn check(options: &ReportOptions) -> Result<(), ReportError> {
         return bad(format!("threshold {} is not a number", options.threshold));
     }
     if options.window.is_some_and(|w| !(w > 0.0 && w.is_finite())) {
-        return bad(format!("window {:?} must be a positive number of frames", options.window));
+        return bad(format!(
+            "window {:?} must be a positive number of frames",
+            options.window
+        ));
     }
     if options.points < 2 {
         return bad(format!("points {} must be at least 2", options.points));
@@ -139,7 +159,11 @@ fn curve_figures(
     report: &mut Report,
 ) -> Result<(), ReportError> {
     let all_labels = analysis::labels(runs);
-    let smoothing = Smoothing { points: options.points, window: options.window, band: options.band };
+    let smoothing = Smoothing {
+        points: options.points,
+        window: options.window,
+        band: options.band,
+    };
     let single: Vec<&Run> = runs.iter().filter(|r| r.meta.stage.is_none()).collect();
     let staged: Vec<&Run> = runs.iter().filter(|r| r.meta.stage.is_some()).collect();
     if single.is_empty() {
@@ -151,7 +175,10 @@ fn curve_figures(
             Some(r) if labels.contains(&r.as_str()) => r.clone(),
             Some(r) => {
                 let message = format!("reference label `{r}` is not among the labels {labels:?}");
-                return Err(ReportError::Invalid { path: options.dir.join(EXPERIMENT_FILE), message });
+                return Err(ReportError::Invalid {
+                    path: options.dir.join(EXPERIMENT_FILE),
+                    message,
+                });
             }
             None if labels.contains(&"IMPALA") => "IMPALA".to_string(),
             None => labels[0].to_string(),
@@ -169,11 +196,22 @@ fn curve_figures(
             threshold: Some(options.threshold),
             boundaries: Vec::new(),
         };
-        report.files.extend(plot::save(&figure, &out.join("learning_curves"))?);
-        let seeds = SeedsFigure { title: format!("{name}: every seed"), curves: &curves };
+        report
+            .files
+            .extend(plot::save(&figure, &out.join("learning_curves"))?);
+        let seeds = SeedsFigure {
+            title: format!("{name}: every seed"),
+            curves: &curves,
+        };
         report.files.extend(plot::save(&seeds, &out.join("seeds"))?);
-        let bars = ThresholdFigure { threshold: options.threshold, reference: reference.clone(), rows: &rows };
-        report.files.extend(plot::save(&bars, &out.join("frames_to_threshold"))?);
+        let bars = ThresholdFigure {
+            threshold: options.threshold,
+            reference: reference.clone(),
+            rows: &rows,
+        };
+        report
+            .files
+            .extend(plot::save(&bars, &out.join("frames_to_threshold"))?);
         report.curves = curves
             .iter()
             .zip(&rows)
@@ -185,24 +223,45 @@ fn curve_figures(
                 saving: r.saving,
             })
             .collect();
-        write_curve_table(&mut report.tables, name, window, options, &reference, &report.curves);
+        write_curve_table(
+            &mut report.tables,
+            name,
+            window,
+            options,
+            &reference,
+            &report.curves,
+        );
     }
     if staged.is_empty() {
-        report.notes.push(format!("{name}: no runs with a stage: curriculum figure skipped"));
+        report.notes.push(format!(
+            "{name}: no runs with a stage: curriculum figure skipped"
+        ));
     } else {
         let (curves, starts) = analysis::curriculum_curves(&staged, &all_labels, &smoothing);
         let title = match options.window {
-            Some(w) => format!("{name}: stages, band {}, smoothed over {} frames", options.band.describe(), plot::frames_text(w)),
-            None => format!("{name}: stages, band {}, each smoothed over 1/50 of its frames", options.band.describe()),
+            Some(w) => format!(
+                "{name}: stages, band {}, smoothed over {} frames",
+                options.band.describe(),
+                plot::frames_text(w)
+            ),
+            None => format!(
+                "{name}: stages, band {}, each smoothed over 1/50 of its frames",
+                options.band.describe()
+            ),
         };
         let figure = CurvesFigure {
             title,
             y_desc: "episode return".into(),
             curves: &curves,
             threshold: None,
-            boundaries: starts.iter().map(|&(x, s)| (x, format!(" stage {s}"))).collect(),
+            boundaries: starts
+                .iter()
+                .map(|&(x, s)| (x, format!(" stage {s}")))
+                .collect(),
         };
-        report.files.extend(plot::save(&figure, &out.join("curriculum"))?);
+        report
+            .files
+            .extend(plot::save(&figure, &out.join("curriculum"))?);
         write_stage_table(&mut report.tables, &curves, &starts);
     }
     Ok(())
@@ -216,7 +275,12 @@ fn write_curve_table(
     reference: &str,
     rows: &[CurveSummary],
 ) {
-    let w = rows.iter().map(|r| r.label.chars().count()).max().unwrap_or(5).max(5);
+    let w = rows
+        .iter()
+        .map(|r| r.label.chars().count())
+        .max()
+        .unwrap_or(5)
+        .max(5);
     let threshold = options.threshold;
     let _ = writeln!(
         t,
@@ -224,17 +288,27 @@ fn write_curve_table(
         plot::frames_text(window),
         options.band.describe()
     );
-    let _ = writeln!(t, "  {:<w$}  seeds  final return  frames to {threshold}  vs {reference}", "label");
+    let _ = writeln!(
+        t,
+        "  {:<w$}  seeds  final return  frames to {threshold}  vs {reference}",
+        "label"
+    );
     for r in rows {
         let final_return = r.final_return.map_or("-".into(), |v| format!("{v:.2}"));
-        let frames = r.frames_to_threshold.map_or("not reached".into(), plot::frames_text);
+        let frames = r
+            .frames_to_threshold
+            .map_or("not reached".into(), plot::frames_text);
         let saving = match r.saving {
             _ if r.label == reference => "reference".to_string(),
             Some(s) if s >= 0.0 => format!("{:.1} % fewer", 100.0 * s),
             Some(s) => format!("{:.1} % more", -100.0 * s),
             None => "-".into(),
         };
-        let _ = writeln!(t, "  {:<w$}  {:>5}  {final_return:>12}  {frames:>11}  {saving}", r.label, r.seeds);
+        let _ = writeln!(
+            t,
+            "  {:<w$}  {:>5}  {final_return:>12}  {frames:>11}  {saving}",
+            r.label, r.seeds
+        );
     }
     t.push('\n');
 }
@@ -249,7 +323,11 @@ fn write_stage_table(t: &mut String, curves: &[LabelCurve], starts: &[(f64, u32)
                 c.x.iter().position(|&x| x == next.0).unwrap_or(c.x.len())
             });
             let last = c.mean[..end].last().copied().flatten().map(|p| p.mean);
-            let _ = write!(t, "  stage {stage} {}", last.map_or("-".into(), |v| format!("{v:.2}")));
+            let _ = write!(
+                t,
+                "  stage {stage} {}",
+                last.map_or("-".into(), |v| format!("{v:.2}"))
+            );
         }
         t.push('\n');
     }
@@ -257,19 +335,41 @@ fn write_stage_table(t: &mut String, curves: &[LabelCurve], starts: &[(f64, u32)
 }
 
 /// Figures 5 and 6 and the evaluation table.
-fn eval_figures(options: &ReportOptions, evals: &Evals, out: &Path, report: &mut Report) -> Result<(), ReportError> {
+fn eval_figures(
+    options: &ReportOptions,
+    evals: &Evals,
+    out: &Path,
+    report: &mut Report,
+) -> Result<(), ReportError> {
     let tasks = analysis::task_boxes(evals);
     if tasks.is_empty() {
-        report.notes.push("evaluation files hold no runs: evaluation figure skipped".into());
+        report
+            .notes
+            .push("evaluation files hold no runs: evaluation figure skipped".into());
     } else {
-        report.files.extend(plot::save(&BoxesFigure { tasks: &tasks }, &out.join("eval_boxes"))?);
+        report.files.extend(plot::save(
+            &BoxesFigure { tasks: &tasks },
+            &out.join("eval_boxes"),
+        )?);
         let _ = writeln!(report.tables, "evaluation: per-run mean return");
-        let w = tasks.iter().flat_map(|t| t.agents.iter().map(|a| a.agent.chars().count())).max().unwrap_or(5);
-        let _ = writeln!(report.tables, "  {:<8}  {:<w$}  runs  median    mean", "test", "agent");
+        let w = tasks
+            .iter()
+            .flat_map(|t| t.agents.iter().map(|a| a.agent.chars().count()))
+            .max()
+            .unwrap_or(5);
+        let _ = writeln!(
+            report.tables,
+            "  {:<8}  {:<w$}  runs  median    mean",
+            "test", "agent"
+        );
         for task in &tasks {
             for a in &task.agents {
                 let s = &a.stats;
-                let _ = writeln!(report.tables, "  {:<8}  {:<w$}  {:>4}  {:>6.2}  {:>6.2}", task.task, a.agent, s.n, s.median, s.mean);
+                let _ = writeln!(
+                    report.tables,
+                    "  {:<8}  {:<w$}  {:>4}  {:>6.2}  {:>6.2}",
+                    task.task, a.agent, s.n, s.median, s.mean
+                );
                 report.evals.push(EvalSummary {
                     task: task.task.clone(),
                     agent: a.agent.clone(),
@@ -290,22 +390,51 @@ fn eval_figures(options: &ReportOptions, evals: &Evals, out: &Path, report: &mut
                 let episode = &agent.episodes[i];
                 let what = format!("{task}/{} episode {i}", agent.agent);
                 let Some(map) = MazeMap::parse(&episode.maze) else {
-                    report.notes.push(format!("{what}: empty maze text: trajectory skipped"));
+                    report
+                        .notes
+                        .push(format!("{what}: empty maze text: trajectory skipped"));
                     continue;
                 };
                 let Some(level) = episode.trajectory.first().map(|p| p.2) else {
-                    report.notes.push(format!("{what}: empty trajectory: trajectory skipped"));
+                    report
+                        .notes
+                        .push(format!("{what}: empty trajectory: trajectory skipped"));
                     continue;
                 };
-                let levels = episode.trajectory.iter().map(|p| p.2).max().unwrap_or(level).saturating_sub(level) + 1;
-                let shown = if levels > 1 { format!(" · first of {levels} levels shown") } else { String::new() };
+                let levels = episode
+                    .trajectory
+                    .iter()
+                    .map(|p| p.2)
+                    .max()
+                    .unwrap_or(level)
+                    .saturating_sub(level)
+                    + 1;
+                let shown = if levels > 1 {
+                    format!(" · first of {levels} levels shown")
+                } else {
+                    String::new()
+                };
                 let figure = TrajectoryFigure {
                     title: format!("{task} · {} · return {}{shown}", agent.agent, episode.ret),
                     map: &map,
-                    path: episode.trajectory.iter().filter(|p| p.2 == level).map(|p| (p.0, p.1)).collect(),
-                    targets: episode.targets.iter().filter(|t| t.level == level).map(|t| (t.x, t.y, t.found)).collect(),
+                    path: episode
+                        .trajectory
+                        .iter()
+                        .filter(|p| p.2 == level)
+                        .map(|p| (p.0, p.1))
+                        .collect(),
+                    targets: episode
+                        .targets
+                        .iter()
+                        .filter(|t| t.level == level)
+                        .map(|t| (t.x, t.y, t.found))
+                        .collect(),
                 };
-                let stem = out.join(format!("trajectory_{}_{}_{k}", file_part(task), file_part(&agent.agent)));
+                let stem = out.join(format!(
+                    "trajectory_{}_{}_{k}",
+                    file_part(task),
+                    file_part(&agent.agent)
+                ));
                 report.files.extend(plot::save(&figure, &stem)?);
             }
         }
@@ -330,7 +459,10 @@ fn file_part(s: &str) -> String {
 mod tests {
     #[test]
     fn file_part_is_safe() {
-        assert_eq!(super::file_part("IMPALA-LM +pose+map"), "impala-lm-pose-map");
+        assert_eq!(
+            super::file_part("IMPALA-LM +pose+map"),
+            "impala-lm-pose-map"
+        );
         assert_eq!(super::file_part("test1"), "test1");
     }
 }

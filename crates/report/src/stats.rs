@@ -46,7 +46,9 @@ pub struct BandPoint {
 
 /// `points` evenly spaced frame counts `end/points, 2·end/points, …, end`.
 pub fn grid(end: f64, points: usize) -> Vec<f64> {
-    (1..=points).map(|k| end * k as f64 / points as f64).collect()
+    (1..=points)
+        .map(|k| end * k as f64 / points as f64)
+        .collect()
 }
 
 /// Sliding-window smoothing of a learning curve: at every grid point `g`, the mean return of
@@ -106,7 +108,9 @@ pub fn band(seeds: &[Vec<Option<f64>>], band: Band) -> Vec<Option<BandPoint>> {
 /// Frames at which a curve first reaches `threshold`, linearly interpolated between the last
 /// grid point below it and the first at or above it; `None` if it never does.
 pub fn frames_to_threshold(grid: &[f64], values: &[Option<f64>], threshold: f64) -> Option<f64> {
-    let k = values.iter().position(|v| v.is_some_and(|v| v >= threshold))?;
+    let k = values
+        .iter()
+        .position(|v| v.is_some_and(|v| v >= threshold))?;
     let y1 = values[k]?;
     match k.checked_sub(1).and_then(|j| values[j]) {
         Some(y0) => {
@@ -161,9 +165,18 @@ pub fn box_stats(values: &[f64]) -> Option<BoxStats> {
     }
     let mut sorted = values.to_vec();
     sorted.sort_by(f64::total_cmp);
-    let (q1, median, q3) = (quantile(&sorted, 0.25), quantile(&sorted, 0.5), quantile(&sorted, 0.75));
+    let (q1, median, q3) = (
+        quantile(&sorted, 0.25),
+        quantile(&sorted, 0.5),
+        quantile(&sorted, 0.75),
+    );
     let (fence_lo, fence_hi) = (q1 - 1.5 * (q3 - q1), q3 + 1.5 * (q3 - q1));
-    let inside = || sorted.iter().copied().filter(|v| (fence_lo..=fence_hi).contains(v));
+    let inside = || {
+        sorted
+            .iter()
+            .copied()
+            .filter(|v| (fence_lo..=fence_hi).contains(v))
+    };
     Some(BoxStats {
         n: sorted.len(),
         mean: sorted.iter().sum::<f64>() / sorted.len() as f64,
@@ -172,7 +185,11 @@ pub fn box_stats(values: &[f64]) -> Option<BoxStats> {
         q3,
         whisker_lo: inside().fold(f64::INFINITY, f64::min),
         whisker_hi: inside().fold(f64::NEG_INFINITY, f64::max),
-        outliers: sorted.iter().copied().filter(|v| !(fence_lo..=fence_hi).contains(v)).collect(),
+        outliers: sorted
+            .iter()
+            .copied()
+            .filter(|v| !(fence_lo..=fence_hi).contains(v))
+            .collect(),
     })
 }
 
@@ -199,7 +216,9 @@ mod tests {
         // Deterministic irregular episode times (LCG), several windows and grids.
         let mut state = 12345u64;
         let mut next = || {
-            state = state.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+            state = state
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
             (state >> 33) as f64 / (1u64 << 31) as f64
         };
         let mut frames = 0.0;
@@ -211,11 +230,17 @@ mod tests {
             .collect();
         for (points, window) in [(10, 50_000.0), (137, 7_000.0), (400, 1_000.0), (50, 1e9)] {
             let g = grid(frames + 10_000.0, points);
-            let (fast, slow) = (smooth(&episodes, &g, window), smooth_slow(&episodes, &g, window));
+            let (fast, slow) = (
+                smooth(&episodes, &g, window),
+                smooth_slow(&episodes, &g, window),
+            );
             assert_eq!(fast.len(), slow.len());
             for (f, s) in fast.iter().zip(&slow) {
                 assert_eq!(f.is_some(), s.is_some());
-                assert!((f.unwrap_or(0.0) - s.unwrap_or(0.0)).abs() < 1e-9, "{f:?} vs {s:?}");
+                assert!(
+                    (f.unwrap_or(0.0) - s.unwrap_or(0.0)).abs() < 1e-9,
+                    "{f:?} vs {s:?}"
+                );
             }
         }
     }
@@ -225,19 +250,45 @@ mod tests {
         let episodes = [(100.0, 1.0), (200.0, 3.0), (250.0, 5.0), (900.0, 7.0)];
         let g = [100.0, 300.0, 500.0, 900.0];
         // Window (g − 200, g]: {1}, {3, 5} (100 is not > 100), {}, {7}.
-        assert_eq!(smooth(&episodes, &g, 200.0), vec![Some(1.0), Some(4.0), None, Some(7.0)]);
+        assert_eq!(
+            smooth(&episodes, &g, 200.0),
+            vec![Some(1.0), Some(4.0), None, Some(7.0)]
+        );
     }
 
     #[test]
     fn band_by_hand() {
-        let seeds = vec![vec![Some(1.0), Some(2.0), None], vec![Some(3.0), Some(6.0), Some(1.0)]];
+        let seeds = vec![
+            vec![Some(1.0), Some(2.0), None],
+            vec![Some(3.0), Some(6.0), Some(1.0)],
+        ];
         let minmax = band(&seeds, Band::MinMax);
-        assert_eq!(minmax[0], Some(BandPoint { mean: 2.0, lo: 1.0, hi: 3.0 }));
-        assert_eq!(minmax[1], Some(BandPoint { mean: 4.0, lo: 2.0, hi: 6.0 }));
-        assert_eq!(minmax[2], None, "a point where a seed has no value is left out");
+        assert_eq!(
+            minmax[0],
+            Some(BandPoint {
+                mean: 2.0,
+                lo: 1.0,
+                hi: 3.0
+            })
+        );
+        assert_eq!(
+            minmax[1],
+            Some(BandPoint {
+                mean: 4.0,
+                lo: 2.0,
+                hi: 6.0
+            })
+        );
+        assert_eq!(
+            minmax[2], None,
+            "a point where a seed has no value is left out"
+        );
         // Sample std of {2, 6}: sqrt(((2−4)² + (6−4)²) / 1) = sqrt(8).
         let std = band(&seeds, Band::Std)[1].unwrap();
-        assert!((std.hi - 4.0 - 8f64.sqrt()).abs() < 1e-12 && (std.lo - 4.0 + 8f64.sqrt()).abs() < 1e-12);
+        assert!(
+            (std.hi - 4.0 - 8f64.sqrt()).abs() < 1e-12
+                && (std.lo - 4.0 + 8f64.sqrt()).abs() < 1e-12
+        );
         let single = band(&[vec![Some(5.0)]], Band::Std)[0].unwrap();
         assert_eq!((single.lo, single.hi), (5.0, 5.0));
     }
@@ -248,9 +299,16 @@ mod tests {
         // Crosses 8 between 20 (y = 6) and 30 (y = 10): 20 + (8 − 6)/(10 − 6)·10 = 25.
         let v = [Some(2.0), Some(6.0), Some(10.0), Some(12.0)];
         assert_eq!(frames_to_threshold(&g, &v, 8.0), Some(25.0));
-        assert_eq!(frames_to_threshold(&g, &v, 6.0), Some(20.0), "exactly reached at a grid point");
+        assert_eq!(
+            frames_to_threshold(&g, &v, 6.0),
+            Some(20.0),
+            "exactly reached at a grid point"
+        );
         assert_eq!(frames_to_threshold(&g, &v, 12.5), None, "never reached");
-        assert_eq!(frames_to_threshold(&g, &[None, Some(9.0), None, None], 8.0), Some(20.0));
+        assert_eq!(
+            frames_to_threshold(&g, &[None, Some(9.0), None, None], 8.0),
+            Some(20.0)
+        );
         assert_eq!(frames_to_threshold(&g, &v, 1.0), Some(10.0));
         assert!((saving(10.0e6, 6.0e6) - 0.4).abs() < 1e-12);
     }

@@ -41,8 +41,16 @@ impl Figure for CurvesFigure<'_> {
     where
         DB::ErrorType: 'static,
     {
-        let x_max = self.curves.iter().flat_map(|c| c.x.last()).copied().fold(1.0, f64::max);
-        let y_max = self.curves.iter().flat_map(|c| c.mean.iter().flatten().map(|p| p.hi));
+        let x_max = self
+            .curves
+            .iter()
+            .flat_map(|c| c.x.last())
+            .copied()
+            .fold(1.0, f64::max);
+        let y_max = self
+            .curves
+            .iter()
+            .flat_map(|c| c.mean.iter().flatten().map(|p| p.hi));
         let y_max = y_max.chain(self.threshold).fold(1.0, f64::max) * 1.08;
         let mut chart = ChartBuilder::on(root)
             .caption(&self.title, font(22))
@@ -62,31 +70,49 @@ impl Figure for CurvesFigure<'_> {
             .draw()?;
         for (x, text) in &self.boundaries {
             let line = vec![(*x, 0.0), (*x, y_max)];
-            chart.draw_series(DashedLineSeries::new(line, 6, 5, BLACK.mix(0.6).stroke_width(1)))?;
-            chart.draw_series(std::iter::once(Text::new(text.clone(), (*x, y_max * 0.97), font(15))))?;
+            chart.draw_series(DashedLineSeries::new(
+                line,
+                6,
+                5,
+                BLACK.mix(0.6).stroke_width(1),
+            ))?;
+            chart.draw_series(std::iter::once(Text::new(
+                text.clone(),
+                (*x, y_max * 0.97),
+                font(15),
+            )))?;
         }
         if let Some(t) = self.threshold {
             let line = vec![(0.0, t), (x_max, t)];
             chart
-                .draw_series(DashedLineSeries::new(line, 4, 4, BLACK.mix(0.5).stroke_width(1)))?
+                .draw_series(DashedLineSeries::new(
+                    line,
+                    4,
+                    4,
+                    BLACK.mix(0.5).stroke_width(1),
+                ))?
                 .label(format!("return {t}"))
                 .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], BLACK.mix(0.5)));
         }
         for curve in self.curves {
             let c = colour(curve.colour);
             for segment in segments(&curve.x, &curve.mean) {
-                let mut outline: Vec<(f64, f64)> = segment.iter().map(|(x, p)| (*x, p.hi)).collect();
+                let mut outline: Vec<(f64, f64)> =
+                    segment.iter().map(|(x, p)| (*x, p.hi)).collect();
                 outline.extend(segment.iter().rev().map(|(x, p)| (*x, p.lo)));
                 chart.draw_series(std::iter::once(Polygon::new(outline, c.mix(0.18).filled())))?;
             }
             let name = format!("{} ({} seeds)", curve.label, curve.seeds.len());
             for (i, segment) in segments(&curve.x, &curve.mean).into_iter().enumerate() {
-                let line = LineSeries::new(segment.into_iter().map(|(x, p)| (x, p.mean)), c.stroke_width(2));
+                let line = LineSeries::new(
+                    segment.into_iter().map(|(x, p)| (x, p.mean)),
+                    c.stroke_width(2),
+                );
                 let drawn = chart.draw_series(line)?;
                 if i == 0 {
-                    drawn
-                        .label(name.clone())
-                        .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], c.stroke_width(2)));
+                    drawn.label(name.clone()).legend(move |(x, y)| {
+                        PathElement::new(vec![(x, y), (x + 20, y)], c.stroke_width(2))
+                    });
                 }
             }
         }
@@ -109,7 +135,11 @@ pub(crate) struct SeedsFigure<'a> {
 
 impl SeedsFigure<'_> {
     fn seeds(&self) -> Vec<u64> {
-        let mut seeds: Vec<u64> = self.curves.iter().flat_map(|c| c.seeds.iter().map(|s| s.0)).collect();
+        let mut seeds: Vec<u64> = self
+            .curves
+            .iter()
+            .flat_map(|c| c.seeds.iter().map(|s| s.0))
+            .collect();
         seeds.sort_unstable();
         seeds.dedup();
         seeds
@@ -133,7 +163,12 @@ impl Figure for SeedsFigure<'_> {
         DB::ErrorType: 'static,
     {
         let root = root.titled(&self.title, font(22))?;
-        let x_max = self.curves.iter().flat_map(|c| c.x.last()).copied().fold(1.0, f64::max);
+        let x_max = self
+            .curves
+            .iter()
+            .flat_map(|c| c.x.last())
+            .copied()
+            .fold(1.0, f64::max);
         let y_max = self
             .curves
             .iter()
@@ -156,17 +191,19 @@ impl Figure for SeedsFigure<'_> {
                 .label_style(font(13))
                 .axis_desc_style(font(14))
                 .max_light_lines(0)
-            .bold_line_style(RGBColor(225, 225, 225))
+                .bold_line_style(RGBColor(225, 225, 225))
                 .draw()?;
             for curve in self.curves {
                 let c = colour(curve.colour);
-                let Some((_, values)) = curve.seeds.iter().find(|s| s.0 == seed) else { continue };
+                let Some((_, values)) = curve.seeds.iter().find(|s| s.0 == seed) else {
+                    continue;
+                };
                 for (i, segment) in segments(&curve.x, values).into_iter().enumerate() {
                     let drawn = chart.draw_series(LineSeries::new(segment, c.stroke_width(2)))?;
                     if i == 0 {
-                        drawn
-                            .label(curve.label.clone())
-                            .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 16, y)], c.stroke_width(2)));
+                        drawn.label(curve.label.clone()).legend(move |(x, y)| {
+                            PathElement::new(vec![(x, y), (x + 16, y)], c.stroke_width(2))
+                        });
                     }
                 }
             }
@@ -199,14 +236,26 @@ impl Figure for ThresholdFigure<'_> {
         DB::ErrorType: 'static,
     {
         let n = self.rows.len();
-        let reached = self.rows.iter().flat_map(|r| r.frames.into_iter().chain(r.seeds.iter().flatten().copied()));
+        let reached = self.rows.iter().flat_map(|r| {
+            r.frames
+                .into_iter()
+                .chain(r.seeds.iter().flatten().copied())
+        });
         let x_max = reached.fold(1.0, f64::max) * 1.45;
         // Row i sits at y = n − 1 − i so the first label is on top.
         let y_of = |i: usize| (n - 1 - i) as f64;
-        let label_width = self.rows.iter().map(|r| r.label.chars().count() as u32 * 9).max().unwrap_or(60);
+        let label_width = self
+            .rows
+            .iter()
+            .map(|r| r.label.chars().count() as u32 * 9)
+            .max()
+            .unwrap_or(60);
         let mut chart = ChartBuilder::on(root)
             .caption(
-                format!("Frames until the mean return reaches {} (dots: single seeds)", self.threshold),
+                format!(
+                    "Frames until the mean return reaches {} (dots: single seeds)",
+                    self.threshold
+                ),
                 font(20),
             )
             .margin(16)
@@ -215,7 +264,10 @@ impl Figure for ThresholdFigure<'_> {
             .build_cartesian_2d(0.0..x_max, Categories::new(n))?;
         let label_of = |y: &f64| {
             let i = n as f64 - 1.0 - y.round();
-            self.rows.get(i as usize).map(|r| r.label.clone()).unwrap_or_default()
+            self.rows
+                .get(i as usize)
+                .map(|r| r.label.clone())
+                .unwrap_or_default()
         };
         chart
             .configure_mesh()
@@ -233,18 +285,34 @@ impl Figure for ThresholdFigure<'_> {
             let text = match (row.frames, row.saving) {
                 (Some(f), Some(s)) if row.label != self.reference => {
                     let (amount, word) = if s >= 0.0 { (s, "fewer") } else { (-s, "more") };
-                    format!("{}  ({:.1} % {word} than {})", frames_text(f), 100.0 * amount, self.reference)
+                    format!(
+                        "{}  ({:.1} % {word} than {})",
+                        frames_text(f),
+                        100.0 * amount,
+                        self.reference
+                    )
                 }
                 (Some(f), _) => frames_text(f),
                 (None, _) => "not reached".to_string(),
             };
             let end = row.frames.unwrap_or(0.0);
             if end > 0.0 {
-                chart.draw_series(std::iter::once(Rectangle::new([(0.0, y - 0.3), (end, y + 0.3)], c.filled())))?;
+                chart.draw_series(std::iter::once(Rectangle::new(
+                    [(0.0, y - 0.3), (end, y + 0.3)],
+                    c.filled(),
+                )))?;
             }
             let right = row.seeds.iter().flatten().copied().fold(end, f64::max);
-            chart.draw_series(std::iter::once(Text::new(text, (right + x_max * 0.015, y + 0.12), font(15))))?;
-            let dots = row.seeds.iter().flatten().map(|&f| Circle::new((f, y), 4, BLACK.filled()));
+            chart.draw_series(std::iter::once(Text::new(
+                text,
+                (right + x_max * 0.015, y + 0.12),
+                font(15),
+            )))?;
+            let dots = row
+                .seeds
+                .iter()
+                .flatten()
+                .map(|&f| Circle::new((f, y), 4, BLACK.filled()));
             chart.draw_series(dots)?;
         }
         Ok(())

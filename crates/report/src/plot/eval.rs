@@ -23,19 +23,31 @@ impl Figure for BoxesFigure<'_> {
     where
         DB::ErrorType: 'static,
     {
-        let root = root.titled("Evaluation: mean return per run (box 25–75 %, whiskers 1.5 IQR, × mean)", font(20))?;
+        let root = root.titled(
+            "Evaluation: mean return per run (box 25–75 %, whiskers 1.5 IQR, × mean)",
+            font(20),
+        )?;
         let y_max = self
             .tasks
             .iter()
-            .flat_map(|t| t.agents.iter().flat_map(|a| a.stats.outliers.iter().chain([&a.stats.whisker_hi])))
+            .flat_map(|t| {
+                t.agents
+                    .iter()
+                    .flat_map(|a| a.stats.outliers.iter().chain([&a.stats.whisker_hi]))
+            })
             .copied()
             .fold(1.0, f64::max)
             * 1.1;
-        for (panel, task) in root.split_evenly((1, self.tasks.len())).iter().zip(self.tasks) {
+        for (panel, task) in root
+            .split_evenly((1, self.tasks.len()))
+            .iter()
+            .zip(self.tasks)
+        {
             let n = task.agents.len();
             let label_of = |x: &f64| {
                 let a = task.agents.get(x.round().max(0.0) as usize);
-                a.map(|a| format!("{} ({})", a.agent, a.stats.n)).unwrap_or_default()
+                a.map(|a| format!("{} ({})", a.agent, a.stats.n))
+                    .unwrap_or_default()
             };
             let mut chart = ChartBuilder::on(panel)
                 .caption(&task.task, font(18))
@@ -51,11 +63,13 @@ impl Figure for BoxesFigure<'_> {
                 .label_style(font(14))
                 .axis_desc_style(font(15))
                 .max_light_lines(0)
-            .bold_line_style(RGBColor(225, 225, 225))
+                .bold_line_style(RGBColor(225, 225, 225))
                 .draw()?;
             for (i, agent) in task.agents.iter().enumerate() {
                 let (x, c, s) = (i as f64, colour(agent.colour), &agent.stats);
-                let line = |a: (f64, f64), b: (f64, f64), w: u32| PathElement::new(vec![a, b], BLACK.stroke_width(w));
+                let line = |a: (f64, f64), b: (f64, f64), w: u32| {
+                    PathElement::new(vec![a, b], BLACK.stroke_width(w))
+                };
                 chart.draw_series([
                     Rectangle::new([(x - 0.3, s.q1), (x + 0.3, s.q3)], c.mix(0.45).filled()),
                     Rectangle::new([(x - 0.3, s.q1), (x + 0.3, s.q3)], BLACK.stroke_width(1)),
@@ -67,8 +81,16 @@ impl Figure for BoxesFigure<'_> {
                     line((x - 0.12, s.whisker_lo), (x + 0.12, s.whisker_lo), 1),
                     line((x - 0.12, s.whisker_hi), (x + 0.12, s.whisker_hi), 1),
                 ])?;
-                chart.draw_series(s.outliers.iter().map(|&v| Circle::new((x, v), 4, BLACK.stroke_width(1))))?;
-                chart.draw_series(std::iter::once(Cross::new((x, s.mean), 5, BLACK.stroke_width(2))))?;
+                chart.draw_series(
+                    s.outliers
+                        .iter()
+                        .map(|&v| Circle::new((x, v), 4, BLACK.stroke_width(1))),
+                )?;
+                chart.draw_series(std::iter::once(Cross::new(
+                    (x, s.mean),
+                    5,
+                    BLACK.stroke_width(2),
+                )))?;
             }
         }
         Ok(())
@@ -107,7 +129,10 @@ const Y_AXIS: u32 = 60;
 impl Figure for TrajectoryFigure<'_> {
     fn size(&self) -> (u32, u32) {
         let cell = self.cell();
-        let (w, h) = (cell * self.map.width() as u32, cell * self.map.height() as u32);
+        let (w, h) = (
+            cell * self.map.width() as u32,
+            cell * self.map.height() as u32,
+        );
         (w + 2 * MARGIN + Y_AXIS + BAR, TOP + h + 2 * MARGIN + X_AXIS)
     }
 
@@ -119,7 +144,10 @@ impl Figure for TrajectoryFigure<'_> {
         let (top, body) = root.split_vertically(TOP);
         let (left, right) = body.split_horizontally(width - BAR);
         let found = self.targets.iter().filter(|t| t.2).count();
-        let legend = format!("▲ start   ■ end   ● found ({found})   ○ missed ({})", self.targets.len() - found);
+        let legend = format!(
+            "▲ start   ■ end   ● found ({found})   ○ missed ({})",
+            self.targets.len() - found
+        );
         let centre = |size| font(size).pos(Pos::new(HPos::Center, VPos::Top));
         top.draw_text(&self.title, &centre(18), (width as i32 / 2, 6))?;
         top.draw_text(&legend, &centre(14), (width as i32 / 2, 32))?;
@@ -144,19 +172,31 @@ impl Figure for TrajectoryFigure<'_> {
         chart.draw_series(self.map.cells().map(|(row, col, is_wall)| {
             // Cell (row, col) spans x ∈ [100·col, 100·col + 100], y ∈ [100·(H−1−row), 100·(H−row)] (ENV_SPEC §3).
             let (x0, y0) = (100.0 * col as f64, 100.0 * (rows - 1.0 - row as f64));
-            Rectangle::new([(x0, y0), (x0 + 100.0, y0 + 100.0)], if is_wall { wall } else { floor }.filled())
+            Rectangle::new(
+                [(x0, y0), (x0 + 100.0, y0 + 100.0)],
+                if is_wall { wall } else { floor }.filled(),
+            )
         }))?;
         let steps = self.path.len().saturating_sub(1).max(1) as f64;
         chart.draw_series(self.path.windows(2).enumerate().map(|(i, w)| {
-            PathElement::new(vec![w[0], w[1]], time_colour(i as f64 / steps).stroke_width(3))
+            PathElement::new(
+                vec![w[0], w[1]],
+                time_colour(i as f64 / steps).stroke_width(3),
+            )
         }))?;
         let red = RGBColor(214, 39, 40);
         chart.draw_series(self.targets.iter().map(|&(x, y, found)| {
-            let style = if found { red.filled() } else { red.stroke_width(2) };
+            let style = if found {
+                red.filled()
+            } else {
+                red.stroke_width(2)
+            };
             Circle::new((x, y), 7, style)
         }))?;
         if let (Some(&start), Some(&end)) = (self.path.first(), self.path.last()) {
-            chart.draw_series([EmptyElement::at(end) + Rectangle::new([(-5, -5), (5, 5)], BLACK.filled())])?;
+            chart.draw_series([
+                EmptyElement::at(end) + Rectangle::new([(-5, -5), (5, 5)], BLACK.filled())
+            ])?;
             chart.draw_series([TriangleMarker::new(start, 10, BLACK.filled())])?;
         }
         // Colour bar: agent step on the y axis.
@@ -178,7 +218,10 @@ impl Figure for TrajectoryFigure<'_> {
         let bands = 64;
         bar.draw_series((0..bands).map(|k| {
             let (lo, hi) = (k as f64 / bands as f64, (k + 1) as f64 / bands as f64);
-            Rectangle::new([(0.0, lo * steps), (1.0, hi * steps)], time_colour(lo).filled())
+            Rectangle::new(
+                [(0.0, lo * steps), (1.0, hi * steps)],
+                time_colour(lo).filled(),
+            )
         }))?;
         Ok(())
     }

@@ -52,7 +52,10 @@ fn register_font() -> Result<(), String> {
 pub(crate) fn save(figure: &impl Figure, stem: &Path) -> Result<Vec<PathBuf>, ReportError> {
     let png = stem.with_extension("png");
     let svg = stem.with_extension("svg");
-    let plot_error = |path: &Path, message: String| ReportError::Plot { path: path.into(), message };
+    let plot_error = |path: &Path, message: String| ReportError::Plot {
+        path: path.into(),
+        message,
+    };
     register_font().map_err(|m| plot_error(&png, m))?;
     {
         let root = BitMapBackend::new(&png, figure.size()).into_drawing_area();
@@ -103,7 +106,10 @@ pub(crate) struct Categories {
 impl Categories {
     /// `n` categories on `[−0.6, n − 0.4]`.
     pub fn new(n: usize) -> Self {
-        Self { n, inner: (-0.6..n as f64 - 0.4).into() }
+        Self {
+            n,
+            inner: (-0.6..n as f64 - 0.4).into(),
+        }
     }
 }
 
@@ -141,7 +147,11 @@ pub(crate) fn frames_text(x: f64) -> String {
         _ => 2,
     };
     let text = format!("{value:.decimals$}");
-    let text = if text.contains('.') { text.trim_end_matches('0').trim_end_matches('.') } else { &text };
+    let text = if text.contains('.') {
+        text.trim_end_matches('0').trim_end_matches('.')
+    } else {
+        &text
+    };
     format!("{text}{unit}")
 }
 
