@@ -148,8 +148,11 @@ pub struct BoxStats {
 }
 
 /// Quantile `p` of sorted values by linear interpolation between closest ranks
-/// (Hyndman–Fan type 7, numpy's default): h = (n − 1)·p.
+/// (Hyndman–Fan type 7, numpy's default): h = (n − 1)·p. NaN for no values.
 pub fn quantile(sorted: &[f64], p: f64) -> f64 {
+    if sorted.is_empty() {
+        return f64::NAN;
+    }
     let h = (sorted.len() - 1) as f64 * p;
     let (i, frac) = (h.floor() as usize, h - h.floor());
     match sorted.get(i + 1) {
@@ -327,6 +330,9 @@ mod tests {
         let b = box_stats(&[10.0, 2.0, 4.0, 1.0]).unwrap();
         assert_eq!((b.q1, b.median, b.q3), (1.75, 3.0, 5.5));
         assert_eq!(box_stats(&[3.0]).unwrap().median, 3.0);
+        assert!(quantile(&[], 0.5).is_nan());
+        // numpy.quantile([1, 2, 4, 10], 0.9) = 4 + 0.7·6 = 8.2.
+        assert!((quantile(&[1.0, 2.0, 4.0, 10.0], 0.9) - 8.2).abs() < 1e-12);
         assert!(box_stats(&[]).is_none());
     }
 }
