@@ -33,6 +33,21 @@ fn batch(cfg: &AgentConfig, learner: &Learner, device: Device) -> Batch {
     }
 }
 
+/// CPU seconds used by the whole process so far (utime + stime of `/proc/self/stat`, clock
+/// ticks of 1/100 s): on a shared machine this, not wall time, says what the work costs.
+fn cpu_seconds() -> f64 {
+    let stat = std::fs::read_to_string("/proc/self/stat").unwrap_or_default();
+    // fields after the ")" that closes the command name: state is field 3, utime 14, stime 15
+    let rest = stat.rsplit(')').next().unwrap_or("");
+    let f: Vec<&str> = rest.split_whitespace().collect();
+    let tick = |i: usize| {
+        f.get(i)
+            .and_then(|x| x.parse::<f64>().ok())
+            .unwrap_or(f64::NAN)
+    };
+    (tick(11) + tick(12)) / 100.0
+}
+
 fn median(mut v: Vec<f64>) -> f64 {
     v.sort_by(|a, b| a.partial_cmp(b).unwrap());
     v[v.len() / 2]
@@ -53,8 +68,8 @@ fn main() -> Result<(), agent::AgentError> {
     };
     set_torch_threads(threads);
     println!("agent learner bench: device {device:?}, {threads} torch threads, batch {B}×{T1}, {updates} timed updates");
-    println!("| layout | learner step (s, median) | inference B=1 (ms) | inference B=20 (ms) |");
-    println!("|---|---|---|---|");
+    println!("| layout | learner step, wall s (median) | learner step, process CPU s (mean) | inference B=1, wall ms | inference B=20, wall ms |");
+    println!("|---|---|---|---|---|");
     for (name, channels_last, bf16) in [
         ("fp32 NCHW", false, false),
         ("fp32 channels-last", true, false),
@@ -70,6 +85,7 @@ fn main() -> Result<(), agent::AgentError> {
         let b = batch(&cfg, &learner, device);
         learner.update(&b, 1e-4)?; // warm-up (oneDNN primitive creation)
         let mut times = Vec::new();
+        let cpu0 = cpu_seconds();
         for _ in 0..updates {
             let t = Instant::now();
             let r = learner.update(&b, 1e-4)?;
@@ -79,6 +95,7 @@ fn main() -> Result<(), agent::AgentError> {
             times.push(t.elapsed().as_secs_f64());
             assert!(r.total_loss.is_finite());
         }
+        let cpu_per_update = (cpu_seconds() - cpu0) / updates as f64;
         let net = learner.network();
         let infer = |batch: i64, iters: usize| -> Result<f64, agent::AgentError> {
             let obs = Tensor::randint(
@@ -104,7 +121,10 @@ fn main() -> Result<(), agent::AgentError> {
         };
         let i1 = infer(1, 50)?;
         let i20 = infer(20, 20)?;
-        println!("| {name} | {:.2} | {:.2} | {:.2} |", median(times), i1, i20);
+        println!(
+            "| {name} | {:.2} | {cpu_per_update:.2} | {i1:.2} | {i20:.2} |",
+            median(times)
+        );
     }
     Ok(())
 }

@@ -654,3 +654,40 @@ fn learning_rate_anneals_linearly() {
     assert_eq!(lr_at(100, 100, 0.5), 0.0);
     assert_eq!(lr_at(250, 100, 0.5), 0.0);
 }
+
+#[test]
+fn global_norm_clipping_scales_the_rmsprop_step() {
+    one_thread();
+    // Hand computation of one clipped TF-RMSProp step over the whole network:
+    // g_c = g·c/‖g‖, ms = 0.99 + 0.01·g_c², θ ← θ − lr·g_c/√(ms + 0.1).
+    let clip = 1e-3;
+    let cfg = AgentConfig {
+        grad_clip_norm: Some(clip),
+        ..tiny_cfg(AuxSet::all(), Weighting::Learned)
+    };
+    let mut l = tiny_learner(&cfg, 9);
+    let b = batch(&cfg, 10, l.network());
+    let mut params: Vec<(String, Tensor)> = l.var_store().variables().into_iter().collect();
+    params.sort_by(|x, y| x.0.cmp(&y.0));
+    for (_, p) in params.iter_mut() {
+        p.zero_grad();
+    }
+    l.losses(&b).unwrap().total.backward();
+    let grads: Vec<Tensor> = params.iter().map(|(_, p)| p.grad().copy()).collect();
+    let norm: f64 = grads
+        .iter()
+        .map(|g| value(&g.square().sum(Kind::Double)))
+        .sum::<f64>()
+        .sqrt();
+    assert!(norm > clip * 10.0);
+    let before: Vec<Tensor> = params.iter().map(|(_, p)| p.detach().copy()).collect();
+    let lr = 0.05;
+    let report = l.update(&b, lr).unwrap();
+    assert!((report.grad_norm - norm).abs() < 1e-9 * norm);
+    for (((name, p), g), p0) in params.iter().zip(&grads).zip(&before) {
+        let gc = g * (clip / norm);
+        let ms = gc.square() * 0.01 + 0.99;
+        let want = p0 - gc * lr / (ms + 0.1).sqrt();
+        assert!(max_abs_diff(&p.detach(), &want) < 1e-15, "{name}");
+    }
+}
