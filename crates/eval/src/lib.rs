@@ -8,9 +8,15 @@
 //!   walls), targets per minute — beyond the thesis, which reports only returns.
 //! * [`agents`]: the [`Agent`] trait and the non-learned yardsticks: [`RandomAgent`]
 //!   (uniform over the six actions) and [`FrontierAgent`], a Yamauchi-style frontier
-//!   explorer (thesis ch. 1 ref. [1]) that sees through a simulated depth sensor.
+//!   explorer (thesis ch. 1 ref. [1]) that sees through a simulated depth sensor; and the
+//!   learned [`CheckpointAgent`], a trained network restored from a checkpoint.
+//! * [`experiment`]: the named training experiments of chapter 5 (`weights`, `ablation`,
+//!   `curriculum`) as resumable sets of runs in one directory.
 //!
-//! ```
+//! (`no_run`: doctest binaries, built outside `target/`, cannot find libtorch at run time;
+//! `tests/episodes.rs` runs the same.)
+//!
+//! ```no_run
 //! use eval::{evaluate, EvalConfig, FrontierAgent, FrontierConfig};
 //!
 //! let cfg = EvalConfig {
@@ -34,10 +40,11 @@
 pub mod agents;
 pub mod coverage;
 mod error;
+pub mod experiment;
 pub mod protocol;
 mod raster;
 pub mod seeds;
 
-pub use agents::{Agent, FrontierAgent, FrontierConfig, Observation, RandomAgent};
+pub use agents::{Agent, CheckpointAgent, FrontierAgent, FrontierConfig, Observation, RandomAgent};
 pub use error::EvalError;
 pub use protocol::{evaluate, evaluate_with, format_table, play_episode, summarize, write_eval_file, EvalConfig, Summary};

@@ -3,10 +3,12 @@
 //! the same loop on the same mazes.
 
 mod frontier;
+mod learned;
 mod random;
 pub mod sensor;
 
 pub use frontier::{nearest_frontier, Bfs, FrontierAgent, FrontierConfig, Frontiers, Occupancy, OccupancyGrid};
+pub use learned::{resolve_checkpoint, CheckpointAgent};
 pub use random::RandomAgent;
 
 use lab::{Action, World};
