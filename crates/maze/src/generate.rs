@@ -33,7 +33,7 @@ impl Room {
     }
 }
 
-/// Entity, variation and id layers with labmaze's out-of-bounds rules (ENV_SPEC §2.2).
+/// Entity and id layers (variations are derived from ids at the end) with labmaze's out-of-bounds rules (ENV_SPEC §2.2).
 struct Grid {
     h: usize,
     w: usize,
