@@ -28,15 +28,27 @@ impl LabelCurve {
 /// Smoothing settings shared by all curves of a figure.
 pub(crate) struct Smoothing {
     pub points: usize,
-    /// Window in frames; `None` = a fiftieth of the curve's frame span.
+    /// Window in frames; `None` = [`default_window`].
     pub window: Option<f64>,
     pub band: Band,
 }
 
 impl Smoothing {
-    fn window_for(&self, span: f64) -> f64 {
-        self.window.unwrap_or(span / 50.0)
+    fn window_for(&self, span: f64, runs: &[&Run]) -> f64 {
+        self.window.unwrap_or_else(|| default_window(span, runs))
     }
+}
+
+/// A fiftieth of the frames shown, but at least five mean gaps between episodes of the
+/// sparsest run, so short runs with few episodes still give a curve without holes.
+pub(crate) fn default_window(span: f64, runs: &[&Run]) -> f64 {
+    let fewest = runs
+        .iter()
+        .map(|r| r.episodes.len())
+        .min()
+        .unwrap_or(1)
+        .max(1);
+    (span / 50.0).max(5.0 * span / fewest as f64)
 }
 
 /// Labels in first-appearance order.
@@ -73,7 +85,7 @@ pub(crate) fn learning_curves(
         .fold(0.0, f64::max);
     let (grid, window) = (
         stats::grid(end, smoothing.points),
-        smoothing.window_for(end),
+        smoothing.window_for(end, runs),
     );
     let curves = labels(runs.iter().copied())
         .into_iter()
@@ -99,7 +111,7 @@ pub(crate) fn learning_curves(
     (curves, window)
 }
 
-/// Curriculum curves: each stage smoothed on its own (window = its length / 50 unless set)
+/// Curriculum curves: each stage smoothed on its own (default window from its own length)
 /// and shifted by the lengths of the stages before it, the longest seed's length per stage;
 /// a gap separates stages. Also returns `(start frame, stage)` of every stage.
 pub(crate) fn curriculum_curves(
@@ -141,7 +153,7 @@ pub(crate) fn curriculum_curves(
                     .copied()
                     .filter(|r| r.meta.label == label && r.meta.stage == Some(stage))
                     .collect();
-                let curves = seed_curves(&mine, &grid, smoothing.window_for(length));
+                let curves = seed_curves(&mine, &grid, smoothing.window_for(length, &mine));
                 let values: Vec<Vec<Option<f64>>> = curves.iter().map(|c| c.1.clone()).collect();
                 // The gap point at the stage start breaks lines between stages.
                 x.push(start);
@@ -366,6 +378,19 @@ mod tests {
                 hi: 3.5
             }
         );
+    }
+
+    #[test]
+    fn default_window_covers_sparse_runs() {
+        let episodes = |n: usize| (1..=n).map(|k| (k as f64 * 10.0, 1.0)).collect();
+        let (sparse, dense) = (
+            run("a", 1, None, episodes(10), 100.0),
+            run("a", 2, None, episodes(1000), 1e4),
+        );
+        // max(1000 / 50, 5 · 1000 / 10) = 500: the sparse run decides.
+        assert_eq!(default_window(1000.0, &[&sparse, &dense]), 500.0);
+        // max(1e6 / 50, 5 · 1e6 / 1000) = 20 000: a fiftieth decides.
+        assert_eq!(default_window(1e6, &[&dense]), 20_000.0);
     }
 
     #[test]

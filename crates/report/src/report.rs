@@ -22,8 +22,8 @@ pub struct ReportOptions {
     pub out: Option<PathBuf>,
     /// Return threshold of the frames-to-threshold figure. Default 8 (apples per level, §5-4).
     pub threshold: f64,
-    /// Smoothing window in frames; `None` = a fiftieth of the curve's span (per stage for
-    /// the curriculum).
+    /// Smoothing window in frames; `None` = max(span / 50, 5 · span / fewest episodes of a
+    /// run), span = the frames shown (per stage for the curriculum).
     pub window: Option<f64>,
     /// Points per smoothed curve. Default 200.
     pub points: usize,
@@ -245,7 +245,7 @@ fn curve_figures(
                 plot::frames_text(w)
             ),
             None => format!(
-                "{name}: stages, band {}, each smoothed over 1/50 of its frames",
+                "{name}: stages, band {}, each smoothed over max(1/50, 5 episode gaps) of its frames",
                 options.band.describe()
             ),
         };

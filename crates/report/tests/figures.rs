@@ -75,7 +75,8 @@ fn literal_frames_to_threshold(
     };
     let all: Vec<Vec<EpisodeRecord>> = experiment.runs.iter().map(|r| episodes(&r.dir)).collect();
     let end = all.iter().flatten().map(|e| e.frames).max().unwrap() as f64;
-    let window = end / 50.0;
+    let fewest = all.iter().map(Vec::len).min().unwrap() as f64;
+    let window = (end / 50.0).max(5.0 * end / fewest);
     let mine: Vec<&Vec<EpisodeRecord>> = experiment
         .runs
         .iter()

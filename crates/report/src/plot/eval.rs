@@ -211,7 +211,8 @@ impl Figure for TrajectoryFigure<'_> {
             .disable_mesh()
             .disable_x_axis()
             .y_desc("agent step")
-            .y_label_formatter(&|v| format!("{v:.0}"))
+            // The trailing space keeps the label clear of the bar.
+            .y_label_formatter(&|v| format!("{v:.0} "))
             .label_style(font(12))
             .axis_desc_style(font(13))
             .draw()?;
