@@ -245,7 +245,7 @@ fn curve_figures(
                 plot::frames_text(w)
             ),
             None => format!(
-                "{name}: stages, band {}, each smoothed over max(1/50, 5 episode gaps) of its frames",
+                "{name}: stages, band {}, each stage smoothed on its own",
                 options.band.describe()
             ),
         };
