@@ -31,6 +31,10 @@ enum Command {
     Train(cmd::train::TrainArgs),
     /// Train the four-stage curriculum of thesis Table 5-1.
     Curriculum(cmd::curriculum::Args),
+    /// Evaluate a checkpoint or a baseline on a test (thesis §5-6): runs × episodes, JSON + table.
+    Eval(cmd::eval::Args),
+    /// Run a named set of training runs (weights, ablation, curriculum); resumable.
+    Experiment(cmd::experiment::Args),
 }
 
 fn main() -> ExitCode {
@@ -49,6 +53,8 @@ fn main() -> ExitCode {
         Command::Report(args) => cmd::report::run(args),
         Command::Train(args) => cmd::train::run(args),
         Command::Curriculum(args) => cmd::curriculum::run(args),
+        Command::Eval(args) => cmd::eval::run(args),
+        Command::Experiment(args) => cmd::experiment::run(args),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

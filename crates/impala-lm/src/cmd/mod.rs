@@ -2,6 +2,8 @@
 
 pub mod bench;
 pub mod curriculum;
+pub mod eval;
+pub mod experiment;
 pub mod lab;
 pub mod maze;
 pub mod report;
