@@ -292,9 +292,11 @@ impl Frontiers {
 }
 
 /// The nearest frontier cell by BFS distance (ties: BFS order), preferring regions of at
-/// least `min_size` cells; `None` when no frontier cell is reachable.
+/// least `min_size` cells; `None` when no frontier cell is reachable. The start cell itself
+/// is never chosen: standing on a frontier, the way on is to one of its neighbours (or to
+/// look around).
 pub fn nearest_frontier(bfs: &Bfs, frontiers: &Frontiers, min_size: usize) -> Option<usize> {
-    let frontier = |k: &&u32| frontiers.region_size(**k as usize) > 0;
+    let frontier = |k: &&u32| bfs.dist(**k as usize) != Some(0) && frontiers.region_size(**k as usize) > 0;
     let big = bfs.order().iter().filter(frontier).find(|k| frontiers.region_size(**k as usize) >= min_size);
     big.or_else(|| bfs.order().iter().find(frontier)).map(|k| *k as usize)
 }
@@ -330,7 +332,14 @@ pub struct FrontierAgent {
     escape: u32,
     /// Times the planner got stuck this episode.
     stuck_events: u32,
+    /// The frontier cell pursued at the last step.
+    goal: Option<usize>,
+    /// Consecutive steps turned on the spot for want of a goal.
+    idle_turns: u32,
 }
+
+/// Agent steps of one full turn on the spot: 360° / (4 frames × 2.112°).
+const FULL_TURN_STEPS: u32 = 43;
 
 /// Steps over which too little progress while walking counts as stuck.
 const STUCK_STEPS: usize = 8;
@@ -356,6 +365,8 @@ impl FrontierAgent {
             steps: 0,
             escape: 0,
             stuck_events: 0,
+            goal: None,
+            idle_turns: 0,
         }
     }
 
@@ -387,6 +398,7 @@ impl FrontierAgent {
         self.apples.clear();
         self.path.clear();
         self.escape = 0;
+        self.goal = None;
     }
 
     /// Steps (1) and (2) of the module header.
@@ -434,22 +446,19 @@ impl FrontierAgent {
         if let Some((_, k, ax, ay)) = apple {
             return Some((k, Goal::Apple(ax, ay)));
         }
-        for _ in 0..4 {
-            self.frontiers.label(&self.map);
-            let k = nearest_frontier(&self.bfs, &self.frontiers, self.cfg.min_frontier)?;
-            if self.bfs.dist(k) != Some(0) {
-                return Some((k, Goal::Frontier));
-            }
-            // Standing on the frontier and its unknown neighbours are still unknown: they
-            // are not visible from here (behind a corner), so they are given up.
-            let (i, j) = self.map.coords(k);
+        // Arrived at the frontier cell pursued so far and its unknown neighbours are still
+        // unknown: they cannot be seen from here (behind a corner), so they are given up.
+        if let Some(goal) = self.goal.filter(|&g| self.bfs.dist(g) == Some(0)) {
+            let (i, j) = self.map.coords(goal);
             for (di, dj) in NEIGHBOURS_4 {
                 if self.map.get(i + di, j + dj) == Occupancy::Unknown {
                     self.map.set(i + di, j + dj, Occupancy::Occupied);
                 }
             }
         }
-        None
+        self.frontiers.label(&self.map);
+        let k = nearest_frontier(&self.bfs, &self.frontiers, self.cfg.min_frontier)?;
+        Some((k, Goal::Frontier))
     }
 
     /// Whether a body of half-width `clearance` can go straight from (x0, y0) to (x1, y1)
@@ -515,6 +524,7 @@ impl Agent for FrontierAgent {
         self.level = world.ground_truth().level;
         self.steps = 0;
         self.stuck_events = 0;
+        self.idle_turns = 0;
         Ok(())
     }
 
@@ -541,14 +551,22 @@ impl Agent for FrontierAgent {
             let start = self.map.cell_of(x, y);
             match self.choose_goal(start) {
                 Some((goal_cell, goal)) => {
+                    self.goal = (goal == Goal::Frontier).then_some(goal_cell);
+                    self.idle_turns = 0;
                     self.bfs.path_to(goal_cell, &mut self.path);
                     let target = self.aim((x, y), goal);
                     self.steer((x, y), yaw, target)
                 }
                 None => {
-                    // Everything reachable is explored and no apple is left in memory:
-                    // forget the map and explore again (apples may hide behind corners).
-                    self.new_map(world.grid());
+                    // No frontier in reach: look around on the spot (the scan fills the
+                    // map); after a full turn, everything reachable is explored and no
+                    // apple is left in memory, so forget the map and explore again.
+                    self.goal = None;
+                    self.idle_turns += 1;
+                    if self.idle_turns > FULL_TURN_STEPS {
+                        self.new_map(world.grid());
+                        self.idle_turns = 0;
+                    }
                     Action::LookLeft
                 }
             }
@@ -638,6 +656,14 @@ mod tests {
         // No region is that large: fall back to the nearest of any size.
         assert_eq!(nearest_frontier(&bfs, &frontiers, 9), Some(k(1, 0)));
         let mut path = Vec::new();
+        bfs.path_to(k(4, 1), &mut path);
+        let cells: Vec<(i64, i64)> = path.iter().map(|&c| map.coords(c as usize)).collect();
+        assert_eq!(cells, vec![(0, 0), (0, 1), (0, 2), (1, 2), (2, 2), (3, 2), (4, 2), (4, 1)]);
+        // Standing on the frontier cell (1,0), the next one is chosen, never the start.
+        let mut from_frontier = Bfs::default();
+        from_frontier.run(&map, (1, 0));
+        assert_eq!(from_frontier.dist(k(4, 2)), Some(8));
+        assert_eq!(nearest_frontier(&from_frontier, &frontiers, 1), Some(k(4, 2)));
         bfs.path_to(k(4, 1), &mut path);
         let cells: Vec<(i64, i64)> = path.iter().map(|&c| map.coords(c as usize)).collect();
         assert_eq!(cells, vec![(0, 0), (0, 1), (0, 2), (1, 2), (2, 2), (3, 2), (4, 2), (4, 1)]);
