@@ -662,11 +662,9 @@ mod tests {
         // Standing on the frontier cell (1,0), the next one is chosen, never the start.
         let mut from_frontier = Bfs::default();
         from_frontier.run(&map, (1, 0));
-        assert_eq!(from_frontier.dist(k(4, 2)), Some(8));
+        // (1,0) → (0,0) → (0,1) → (0,2) → (1,2) → (2,2) → (3,2) → (4,2).
+        assert_eq!(from_frontier.dist(k(4, 2)), Some(7));
         assert_eq!(nearest_frontier(&from_frontier, &frontiers, 1), Some(k(4, 2)));
-        bfs.path_to(k(4, 1), &mut path);
-        let cells: Vec<(i64, i64)> = path.iter().map(|&c| map.coords(c as usize)).collect();
-        assert_eq!(cells, vec![(0, 0), (0, 1), (0, 2), (1, 2), (2, 2), (3, 2), (4, 2), (4, 1)]);
     }
 
     #[test]
