@@ -31,6 +31,8 @@ enum Command {
     Train(cmd::train::TrainArgs),
     /// Train the four-stage curriculum of thesis Table 5-1.
     Curriculum(cmd::curriculum::Args),
+    /// Play the task in the browser in real time (recorded as human results).
+    Play(cmd::play::Args),
     /// Evaluate a checkpoint or a baseline on a test (thesis §5-6): runs × episodes, JSON + table.
     Eval(cmd::eval::Args),
     /// Run a named set of training runs (weights, ablation, curriculum); resumable.
@@ -53,6 +55,7 @@ fn main() -> ExitCode {
         Command::Report(args) => cmd::report::run(args),
         Command::Train(args) => cmd::train::run(args),
         Command::Curriculum(args) => cmd::curriculum::run(args),
+        Command::Play(args) => cmd::play::run(args),
         Command::Eval(args) => cmd::eval::run(args),
         Command::Experiment(args) => cmd::experiment::run(args),
     };

@@ -36,7 +36,7 @@ const profile = mkdtempSync(join(tmpdir(), "play-chromium-"));
 const context = await chromium.launchPersistentContext(profile, {
   executablePath: CHROMIUM,
   headless: true,
-  viewport: { width: 1100, height: 760 },
+  viewport: { width: 1200, height: 800 },
   args: [
     "--headless", "--no-sandbox", "--disable-gpu", "--disable-quic", "--no-first-run",
     "--disable-background-networking", "--disable-component-update", "--disable-sync",

@@ -48,6 +48,14 @@ pub enum PlayError {
         /// The I/O error.
         source: std::io::Error,
     },
+    /// The checkpoint to watch cannot be used.
+    #[error("checkpoint {path}: {fix}")]
+    Checkpoint {
+        /// The file or directory given.
+        path: PathBuf,
+        /// What is wrong with it and how to fix it.
+        fix: String,
+    },
     /// The watched agent failed to choose an action.
     #[error("the watched agent failed: {0}")]
     Pilot(String),

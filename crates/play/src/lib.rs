@@ -11,10 +11,14 @@
 //!   [`Session::tick`], the view and a [`Status`] out. No sockets, no clock: tested frame
 //!   by frame.
 //! * [`HumanGame`] plays and records one human episode as a [`report::HumanEpisode`].
-//! * [`Pilot`] is the contract of a watched agent (the binary plugs the network in).
+//! * [`Pilot`] is the contract of a watched agent; [`CheckpointPilot`] is the trained
+//!   network behind it, restored from a training checkpoint.
 //! * [`server`] is the axum WebSocket server around sessions; [`protocol`] the messages.
 //!
-//! ```
+//! `no_run`: this crate links libtorch, which doctest binaries (built outside the target
+//! folder's rpath) cannot load; the same steps run in `session`'s unit tests.
+//!
+//! ```no_run
 //! use play::{ClientMessage, KeyAction, PlayConfig, Session, Shared};
 //!
 //! let dir = tempfile::tempdir().unwrap();
@@ -31,6 +35,7 @@
 //! ```
 #![deny(missing_docs)]
 
+pub mod checkpoint_pilot;
 pub mod episode;
 pub mod error;
 pub mod pilot;
@@ -39,6 +44,7 @@ pub mod results;
 pub mod server;
 pub mod session;
 
+pub use checkpoint_pilot::CheckpointPilot;
 pub use episode::{HumanFrame, HumanGame};
 pub use error::PlayError;
 pub use pilot::{Pilot, PilotFactory, Prediction};

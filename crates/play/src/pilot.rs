@@ -21,8 +21,9 @@ pub struct Prediction {
 
 /// One agent playing one world, step by step.
 pub trait Pilot: Send {
-    /// Forgets the recurrent state: a new episode starts.
-    fn reset(&mut self);
+    /// Forgets the recurrent state: a new episode starts, from world seed `seed`
+    /// (a sampling pilot seeds its generator with it, so episodes replay).
+    fn reset(&mut self, seed: u64);
 
     /// One agent step. `observation` is the agent's view ([72, 96, 3] RGB u8 at the
     /// task's observation size); `last_action` / `last_reward` are those of the previous

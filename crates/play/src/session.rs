@@ -140,11 +140,12 @@ struct WatchGame {
 
 impl WatchGame {
     fn new(task: &TaskConfig, view_task: &TaskConfig, seed: u64, mut pilot: Box<dyn Pilot>) -> Result<WatchGame, PlayError> {
-        pilot.reset();
         let obs = task.observation;
         let map = task.local_map.size;
+        let eye = World::new(task, seed)?;
+        pilot.reset(eye.episode_seed());
         Ok(WatchGame {
-            eye: World::new(task, seed)?,
+            eye,
             shown: World::new(view_task, seed)?,
             pilot,
             observation: vec![0; obs.width * obs.height * 3],
@@ -176,7 +177,7 @@ impl WatchGame {
         self.frames_to_decision -= 1;
         if outcome.done {
             // World::step ends the repeat at the episode's end; a new episode starts fresh.
-            self.pilot.reset();
+            self.pilot.reset(self.eye.episode_seed());
             self.last_action = None;
             self.reward = 0.0;
             self.frames_to_decision = 0;
@@ -485,7 +486,7 @@ mod tests {
     }
 
     impl Pilot for Scripted {
-        fn reset(&mut self) {
+        fn reset(&mut self, _: u64) {
             self.resets.fetch_add(1, Ordering::Relaxed);
         }
         fn act(&mut self, observation: &[u8], _: Option<Action>, _: f32, p: &mut Prediction) -> Result<Action, PlayError> {

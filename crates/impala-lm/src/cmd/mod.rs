@@ -6,5 +6,6 @@ pub mod eval;
 pub mod experiment;
 pub mod lab;
 pub mod maze;
+pub mod play;
 pub mod report;
 pub mod train;

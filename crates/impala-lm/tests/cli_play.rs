@@ -1,0 +1,143 @@
+//! `impala-lm play` end to end in a real headless browser: the server starts on a free
+//! port, Debian's chromium (driven by playwright-core, crates/play/browser-test) loads
+//! the page, plays with the keyboard, and the finished episode must be one line of the
+//! results file. Needs `tools/setup.sh` (chromium + `npm ci`); fails, never skips,
+//! without them.
+//!
+//! `PLAY_SCREENSHOT=docs/images/play_screenshot.png cargo test -p impala-lm --test cli_play`
+//! also keeps the screenshot.
+
+use std::io::{BufRead, BufReader, Read};
+use std::path::{Path, PathBuf};
+use std::process::{Child, Command, Stdio};
+use std::time::{Duration, Instant};
+
+const CHROMIUM: &str = "/usr/bin/chromium";
+
+/// A corridor with the four apple cells straight ahead of the spawn (which faces east):
+/// holding W finds apples, so the score must change within seconds.
+const CORRIDOR: &str = r#"
+name = "corridor"
+targets = 4
+episode_seconds = 6
+layout = """
+***********
+*         *
+*P A A A A*
+*         *
+***********"""
+
+[maze]
+height = 11
+width = 11
+max_rooms = 1
+room_min_size = 3
+room_max_size = 5
+"#;
+
+/// Kills the server when the test ends, however it ends.
+struct Server(Child);
+
+impl Drop for Server {
+    fn drop(&mut self) {
+        let _ = self.0.kill();
+        let _ = self.0.wait();
+    }
+}
+
+fn browser_test_dir() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("../play/browser-test")
+}
+
+fn require_tools(dir: &Path) {
+    assert!(Path::new(CHROMIUM).exists(), "{CHROMIUM} is missing: run tools/setup.sh (it installs Debian's chromium)");
+    assert!(
+        dir.join("node_modules/playwright-core").exists(),
+        "{}/node_modules is missing: run tools/setup.sh (it runs npm ci there)",
+        dir.display()
+    );
+    let node = Command::new("node").arg("--version").output();
+    assert!(node.is_ok_and(|o| o.status.success()), "node is missing: run tools/setup.sh");
+}
+
+/// Waits for `child` at most `limit`, killing it after that.
+fn wait_with_limit(mut child: Child, limit: Duration) -> (bool, String, String) {
+    let start = Instant::now();
+    loop {
+        if let Some(status) = child.try_wait().unwrap() {
+            let (mut out, mut err) = (String::new(), String::new());
+            child.stdout.take().unwrap().read_to_string(&mut out).unwrap();
+            child.stderr.take().unwrap().read_to_string(&mut err).unwrap();
+            return (status.success(), out, err);
+        }
+        if start.elapsed() > limit {
+            let _ = child.kill();
+            let _ = child.wait();
+            panic!("the browser test ran longer than {limit:?}");
+        }
+        std::thread::sleep(Duration::from_millis(100));
+    }
+}
+
+#[test]
+fn a_person_plays_in_the_browser_and_the_episode_is_recorded() {
+    let browser_dir = browser_test_dir();
+    require_tools(&browser_dir);
+    let tmp = tempfile::tempdir().unwrap();
+    let task = tmp.path().join("corridor.toml");
+    std::fs::write(&task, CORRIDOR).unwrap();
+    let results = tmp.path().join("human/corridor.jsonl");
+    let mut child = Command::new(env!("CARGO_BIN_EXE_impala-lm"))
+        .args(["play", "--port", "0", "--seed", "7", "--task"])
+        .arg(&task)
+        .arg("--results")
+        .arg(&results)
+        .stdout(Stdio::piped())
+        .stderr(Stdio::inherit())
+        .spawn()
+        .unwrap();
+    let stdout = child.stdout.take().unwrap();
+    let _server = Server(child);
+    let mut line = String::new();
+    BufReader::new(stdout).read_line(&mut line).unwrap();
+    let url = line
+        .split_whitespace()
+        .find(|w| w.starts_with("http://127.0.0.1:"))
+        .unwrap_or_else(|| panic!("no URL in the server's first line {line:?}"))
+        .to_string();
+
+    let screenshot = std::env::var_os("PLAY_SCREENSHOT")
+        .map(PathBuf::from)
+        .unwrap_or_else(|| tmp.path().join("play.png"));
+    let node = Command::new("node")
+        .current_dir(&browser_dir)
+        .arg("play.test.mjs")
+        .arg(&url)
+        .arg(&screenshot)
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    let (ok, out, err) = wait_with_limit(node, Duration::from_secs(180));
+    assert!(ok, "the browser test failed:\n{out}\n{err}");
+    let report: serde_json::Value = serde_json::from_str(out.lines().last().unwrap_or("")).unwrap();
+    println!("browser test: {report}");
+    assert_eq!(report["view"], serde_json::json!([480, 360]));
+    assert!(report["server_fps"].as_f64().unwrap() > 0.0);
+    assert!(report["frames_in_one_second"].as_u64().unwrap() > 0);
+
+    let png = std::fs::read(&screenshot).unwrap();
+    assert!(png.starts_with(b"\x89PNG\r\n\x1a\n") && png.len() > 10_000, "a real screenshot");
+
+    // Exactly the one finished episode (the second socket's episode was abandoned).
+    let text = std::fs::read_to_string(&results).unwrap();
+    let lines: Vec<&str> = text.lines().collect();
+    assert_eq!(lines.len(), 1, "{text}");
+    let episode: report::HumanEpisode = serde_json::from_str(lines[0]).unwrap();
+    assert_eq!((episode.task.as_str(), episode.seed, episode.frames), ("corridor", 7, 360));
+    assert_eq!(episode.ret, report["episode"]["return"].as_f64().unwrap());
+    assert!(episode.ret >= 1.0, "walking the corridor finds apples");
+    assert_eq!(episode.trajectory.len(), 360);
+    assert_eq!(episode.targets.iter().filter(|t| t.found).count() as f64, episode.ret);
+    assert!(episode.maze.starts_with("***********\n*         *\n*P"), "{}", episode.maze);
+}
