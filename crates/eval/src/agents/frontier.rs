@@ -542,7 +542,7 @@ impl Agent for FrontierAgent {
             self.escape -= 1;
             if self.escape >= 2 {
                 Action::Backward
-            } else if self.stuck_events % 2 == 0 {
+            } else if self.stuck_events.is_multiple_of(2) {
                 Action::StrafeLeft
             } else {
                 Action::StrafeRight
