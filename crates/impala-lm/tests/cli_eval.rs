@@ -102,3 +102,31 @@ fn experiment_trains_resumes_and_its_checkpoint_plays() {
     assert_eq!(o.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&o.stderr).contains("set by the experiment"));
 }
+
+#[test]
+fn curriculum_experiment_runs_four_stages_per_seed() {
+    let dir = tempfile::tempdir().unwrap();
+    let root = dir.path().join("cur");
+    let run = |extra: &[&str]| {
+        bin()
+            .args(["experiment", "curriculum", "--seeds", "1", "--frames", "64", "--out"])
+            .arg(&root)
+            .args(TINY)
+            .args(extra)
+            .output()
+            .unwrap()
+    };
+    let o = run(&[]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let file: ExperimentFile = serde_json::from_str(&std::fs::read_to_string(root.join("experiment.json")).unwrap()).unwrap();
+    let stages: Vec<Option<u32>> = file.runs.iter().map(|r| r.stage).collect();
+    assert_eq!(stages, [Some(1), Some(2), Some(3), Some(4)]);
+    for r in &file.runs {
+        assert!(root.join(&r.dir).join("summary.json").is_file(), "{}", r.dir);
+    }
+    let o = run(&[]);
+    assert!(String::from_utf8_lossy(&o.stderr).contains("already finished, skipped"));
+    let o = run(&["--task", "smoke"]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("the curriculum trains on stage1..stage4"));
+}
