@@ -37,8 +37,9 @@ impl Coverage {
         let floor = open.iter().filter(|&&o| o).count();
         // Focal length f = W/2 (90° FOV, ENV_SPEC §10); column c looks along slope (c + ½ − W/2)/f.
         let half = columns as f32 / 2.0;
-        let column_angles =
-            (0..columns).map(|c| -((c as f32 + 0.5 - half) / half).atan().to_degrees()).collect();
+        let column_angles = (0..columns)
+            .map(|c| -((c as f32 + 0.5 - half) / half).atan().to_degrees())
+            .collect();
         let (ex, ey) = grid.extent();
         Coverage {
             height,
@@ -55,14 +56,18 @@ impl Coverage {
     /// Row-major index of the floor cell containing y-up cell (i, j), if it is one.
     fn floor_index(&self, i: i64, j: i64) -> Option<usize> {
         let row = self.height as i64 - 1 - j;
-        let inside = i >= 0 && row >= 0 && (i as usize) < self.width && (row as usize) < self.height;
+        let inside =
+            i >= 0 && row >= 0 && (i as usize) < self.width && (row as usize) < self.height;
         let k = inside.then(|| row as usize * self.width + i as usize)?;
         self.open[k].then_some(k)
     }
 
     /// The player's origin is at (x, y).
     pub fn visit(&mut self, x: f32, y: f32) {
-        let (i, j) = ((x / CELL_SIZE).floor() as i64, (y / CELL_SIZE).floor() as i64);
+        let (i, j) = (
+            (x / CELL_SIZE).floor() as i64,
+            (y / CELL_SIZE).floor() as i64,
+        );
         if let Some(k) = self.floor_index(i, j) {
             self.visited[k] = true;
         }
@@ -149,12 +154,20 @@ mod tests {
         // the south slab of (1,2), which ends at x = 300); (3,3) is hidden behind (2,2).
         let (x, y) = centre(&grid, 1, 1);
         cov.look(&grid, x, y, 0.0);
-        assert!((cov.seen_fraction() - 4.0 / 7.0).abs() < 1e-12, "{}", cov.seen_fraction());
+        assert!(
+            (cov.seen_fraction() - 4.0 / 7.0).abs() < 1e-12,
+            "{}",
+            cov.seen_fraction()
+        );
         // From (3,3) = (350, 150) looking west: the bottom corridor; rays up-left end on the
         // north slab of (3,2) at y = 199 before reaching (2,3).
         let (x, y) = centre(&grid, 3, 3);
         cov.look(&grid, x, y, 180.0);
-        assert!((cov.seen_fraction() - 1.0).abs() < 1e-12, "{}", cov.seen_fraction());
+        assert!(
+            (cov.seen_fraction() - 1.0).abs() < 1e-12,
+            "{}",
+            cov.seen_fraction()
+        );
     }
 
     #[test]
@@ -165,7 +178,11 @@ mod tests {
         // Looking west from (1,1): the wall is 49 units away; the FOV spans ±45°, so
         // every ray ends inside (1,1).
         cov.look(&grid, x, y, 180.0);
-        assert!((cov.seen_fraction() - 1.0 / 7.0).abs() < 1e-12, "{}", cov.seen_fraction());
+        assert!(
+            (cov.seen_fraction() - 1.0 / 7.0).abs() < 1e-12,
+            "{}",
+            cov.seen_fraction()
+        );
     }
 
     #[test]

@@ -55,6 +55,9 @@ pub enum EvalError {
 impl EvalError {
     /// An [`EvalError::Io`] for `path`.
     pub fn io(path: impl Into<PathBuf>, source: std::io::Error) -> Self {
-        EvalError::Io { path: path.into(), source }
+        EvalError::Io {
+            path: path.into(),
+            source,
+        }
     }
 }

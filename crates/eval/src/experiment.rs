@@ -37,7 +37,11 @@ pub enum ExperimentName {
 
 impl ExperimentName {
     /// Every experiment.
-    pub const ALL: [ExperimentName; 3] = [ExperimentName::Weights, ExperimentName::Ablation, ExperimentName::Curriculum];
+    pub const ALL: [ExperimentName; 3] = [
+        ExperimentName::Weights,
+        ExperimentName::Ablation,
+        ExperimentName::Curriculum,
+    ];
 
     /// The name on the command line and in `experiment.json`.
     pub fn name(self) -> &'static str {
@@ -52,11 +56,14 @@ impl ExperimentName {
 impl FromStr for ExperimentName {
     type Err = EvalError;
     fn from_str(s: &str) -> Result<Self, EvalError> {
-        ExperimentName::ALL.into_iter().find(|e| e.name() == s).ok_or_else(|| EvalError::Invalid {
-            what: "experiment",
-            value: s.into(),
-            fix: "use one of weights, ablation, curriculum".into(),
-        })
+        ExperimentName::ALL
+            .into_iter()
+            .find(|e| e.name() == s)
+            .ok_or_else(|| EvalError::Invalid {
+                what: "experiment",
+                value: s.into(),
+                fix: "use one of weights, ablation, curriculum".into(),
+            })
     }
 }
 
@@ -117,14 +124,38 @@ fn configurations(name: ExperimentName) -> Vec<Configuration> {
     match name {
         // §5-3: "the fixed weights are set equal to one for both auxiliary tasks".
         ExperimentName::Weights => vec![
-            ("learned weights", "learned", Variant::ImpalaLm, PM, Weights::Learned),
-            ("fixed weights λ = 1", "fixed", Variant::ImpalaLm, PM, Weights::Fixed),
+            (
+                "learned weights",
+                "learned",
+                Variant::ImpalaLm,
+                PM,
+                Weights::Learned,
+            ),
+            (
+                "fixed weights λ = 1",
+                "fixed",
+                Variant::ImpalaLm,
+                PM,
+                Weights::Fixed,
+            ),
         ],
         // §5-4: learned weights throughout.
         ExperimentName::Ablation => vec![
             ("IMPALA", "impala", Variant::Impala, &[], Weights::Learned),
-            ("IMPALA-LM +pose+map", "impala-lm-pose-map", Variant::ImpalaLm, PM, Weights::Learned),
-            ("IMPALA-LM +pose+map+reward", "impala-lm-pose-map-reward", Variant::ImpalaLm, &[Pose, Map, Reward], Weights::Learned),
+            (
+                "IMPALA-LM +pose+map",
+                "impala-lm-pose-map",
+                Variant::ImpalaLm,
+                PM,
+                Weights::Learned,
+            ),
+            (
+                "IMPALA-LM +pose+map+reward",
+                "impala-lm-pose-map-reward",
+                Variant::ImpalaLm,
+                &[Pose, Map, Reward],
+                Weights::Learned,
+            ),
             (
                 "IMPALA-LM +pose+map+consistency",
                 "impala-lm-pose-map-consistency",
@@ -132,23 +163,47 @@ fn configurations(name: ExperimentName) -> Vec<Configuration> {
                 &[Pose, Map, Consistency],
                 Weights::Learned,
             ),
-            ("IMPALA-LM all four", "impala-lm-all", Variant::ImpalaLm, &[Pose, Map, Consistency, Reward], Weights::Learned),
+            (
+                "IMPALA-LM all four",
+                "impala-lm-all",
+                Variant::ImpalaLm,
+                &[Pose, Map, Consistency, Reward],
+                Weights::Learned,
+            ),
         ],
         // §5-5: "this experiment only involves the pose estimation and local map prediction task".
-        ExperimentName::Curriculum => vec![("IMPALA-LM curriculum", "curriculum", Variant::ImpalaLm, PM, Weights::Learned)],
+        ExperimentName::Curriculum => vec![(
+            "IMPALA-LM curriculum",
+            "curriculum",
+            Variant::ImpalaLm,
+            PM,
+            Weights::Learned,
+        )],
     }
 }
 
 /// Resolves `opts` into its runs (no I/O).
 pub fn plan(opts: &ExperimentOptions) -> Result<Plan, EvalError> {
     if opts.seeds == 0 {
-        return Err(EvalError::Invalid { what: "--seeds", value: "0".into(), fix: "must be at least 1 (the thesis uses 4)".into() });
+        return Err(EvalError::Invalid {
+            what: "--seeds",
+            value: "0".into(),
+            fix: "must be at least 1 (the thesis uses 4)".into(),
+        });
     }
     if opts.parallel == 0 {
-        return Err(EvalError::Invalid { what: "--parallel", value: "0".into(), fix: "must be at least 1".into() });
+        return Err(EvalError::Invalid {
+            what: "--parallel",
+            value: "0".into(),
+            fix: "must be at least 1".into(),
+        });
     }
     if opts.frames == Some(0) {
-        return Err(EvalError::Invalid { what: "--frames", value: "0".into(), fix: "must be at least 1".into() });
+        return Err(EvalError::Invalid {
+            what: "--frames",
+            value: "0".into(),
+            fix: "must be at least 1".into(),
+        });
     }
     let curriculum = opts.name == ExperimentName::Curriculum;
     if curriculum {
@@ -186,10 +241,20 @@ pub fn plan(opts: &ExperimentOptions) -> Result<Plan, EvalError> {
                 value: format!("{label}, seed {seed}"),
                 fix: e.to_string(),
             })?;
-            runs.push(PlannedRun { label: label.into(), slug: slug.into(), seed, dir, config });
+            runs.push(PlannedRun {
+                label: label.into(),
+                slug: slug.into(),
+                seed,
+                dir,
+                config,
+            });
         }
     }
-    Ok(Plan { name: opts.name, runs, frames_scale })
+    Ok(Plan {
+        name: opts.name,
+        runs,
+        frames_scale,
+    })
 }
 
 fn variant_name(v: Variant) -> &'static str {
@@ -216,10 +281,19 @@ impl Plan {
                     });
                 }
             } else {
-                runs.push(ExperimentRun { dir: r.dir.clone(), label: r.label.clone(), variant, seed: r.seed, stage: None });
+                runs.push(ExperimentRun {
+                    dir: r.dir.clone(),
+                    label: r.label.clone(),
+                    variant,
+                    seed: r.seed,
+                    stage: None,
+                });
             }
         }
-        ExperimentFile { name: self.name.name().into(), runs }
+        ExperimentFile {
+            name: self.name.name().into(),
+            runs,
+        }
     }
 
     /// The run directory whose `summary.json` says whether run `r` is finished: the run's
@@ -283,7 +357,11 @@ pub fn run_plan(
     std::fs::create_dir_all(root).map_err(|e| EvalError::io(root, e))?;
     let exp_path = root.join(EXPERIMENT_FILE);
     if let Ok(text) = std::fs::read_to_string(&exp_path) {
-        let old: ExperimentFile = serde_json::from_str(&text).map_err(|source| EvalError::Json { path: exp_path.clone(), source })?;
+        let old: ExperimentFile =
+            serde_json::from_str(&text).map_err(|source| EvalError::Json {
+                path: exp_path.clone(),
+                source,
+            })?;
         if old.name != plan.name.name() {
             return Err(EvalError::Invalid {
                 what: "--out",
@@ -296,7 +374,12 @@ pub fn run_plan(
             });
         }
     }
-    let text = serde_json::to_string_pretty(&plan.experiment_file()).map_err(|source| EvalError::Json { path: exp_path.clone(), source })?;
+    let text = serde_json::to_string_pretty(&plan.experiment_file()).map_err(|source| {
+        EvalError::Json {
+            path: exp_path.clone(),
+            source,
+        }
+    })?;
     atomic_write(&exp_path, text.as_bytes()).map_err(|e| EvalError::io(&exp_path, e))?;
 
     let reports: Mutex<Vec<Option<RunReport>>> = Mutex::new(vec![None; plan.runs.len()]);
@@ -312,7 +395,12 @@ pub fn run_plan(
             RunStatus::Finished => None,
             _ => trainer(run, &run_root, before).err(),
         };
-        let report = RunReport { label: run.label.clone(), seed: run.seed, before, error };
+        let report = RunReport {
+            label: run.label.clone(),
+            seed: run.seed,
+            before,
+            error,
+        };
         reports.lock().unwrap_or_else(|p| p.into_inner())[k] = Some(report);
     };
     std::thread::scope(|s| {
@@ -320,7 +408,12 @@ pub fn run_plan(
             s.spawn(work);
         }
     });
-    Ok(reports.into_inner().unwrap_or_else(|p| p.into_inner()).into_iter().flatten().collect())
+    Ok(reports
+        .into_inner()
+        .unwrap_or_else(|p| p.into_inner())
+        .into_iter()
+        .flatten()
+        .collect())
 }
 
 /// The trainer [`run_plan`] uses for real: [`impala::run::train`] for one run (resuming a
@@ -345,7 +438,11 @@ pub fn train_run(
         })
         .map_err(|e| e.to_string())?;
         if results.len() < STAGES.len() {
-            return Err(format!("interrupted after {} of {} stages; run again to resume", results.len(), STAGES.len()));
+            return Err(format!(
+                "interrupted after {} of {} stages; run again to resume",
+                results.len(),
+                STAGES.len()
+            ));
         }
         return Ok(());
     }
@@ -355,7 +452,10 @@ pub fn train_run(
     opts.stop = stop.clone();
     let outcome = train(opts).map_err(|e| e.to_string())?;
     if outcome.interrupted {
-        return Err(format!("interrupted at {} frames; run again to resume", outcome.summary.frames));
+        return Err(format!(
+            "interrupted at {} frames; run again to resume",
+            outcome.summary.frames
+        ));
     }
     Ok(())
 }
@@ -365,7 +465,14 @@ mod tests {
     use super::*;
 
     fn options(name: ExperimentName, seeds: u32) -> ExperimentOptions {
-        ExperimentOptions { name, seeds, frames: None, task: None, parallel: 1, base: ExperimentConfig::default() }
+        ExperimentOptions {
+            name,
+            seeds,
+            frames: None,
+            task: None,
+            parallel: 1,
+            base: ExperimentConfig::default(),
+        }
     }
 
     #[test]
@@ -373,14 +480,24 @@ mod tests {
         for e in ExperimentName::ALL {
             assert_eq!(e.name().parse::<ExperimentName>().unwrap(), e);
         }
-        let err = "ablations".parse::<ExperimentName>().unwrap_err().to_string();
-        assert!(err.contains("ablations") && err.contains("weights, ablation, curriculum"), "{err}");
+        let err = "ablations"
+            .parse::<ExperimentName>()
+            .unwrap_err()
+            .to_string();
+        assert!(
+            err.contains("ablations") && err.contains("weights, ablation, curriculum"),
+            "{err}"
+        );
     }
 
     #[test]
     fn weights_plan() {
         let p = plan(&options(ExperimentName::Weights, 2)).unwrap();
-        let ids: Vec<(&str, u64, &str)> = p.runs.iter().map(|r| (r.label.as_str(), r.seed, r.dir.as_str())).collect();
+        let ids: Vec<(&str, u64, &str)> = p
+            .runs
+            .iter()
+            .map(|r| (r.label.as_str(), r.seed, r.dir.as_str()))
+            .collect();
         assert_eq!(
             ids,
             vec![
@@ -393,14 +510,20 @@ mod tests {
         for r in &p.runs {
             assert_eq!(r.config.aux, vec![Aux::Pose, Aux::Map]);
             assert_eq!(r.config.variant, Variant::ImpalaLm);
-            assert_eq!((r.config.task.as_str(), r.config.total_frames), ("stage1", 10_000_000));
+            assert_eq!(
+                (r.config.task.as_str(), r.config.total_frames),
+                ("stage1", 10_000_000)
+            );
             assert_eq!(r.config.seed, r.seed);
         }
         assert_eq!(p.runs[0].config.weights, Weights::Learned);
         assert_eq!(p.runs[2].config.weights, Weights::Fixed);
         let file = p.experiment_file();
         assert_eq!(file.name, "weights");
-        assert!(file.runs.iter().all(|r| r.stage.is_none() && r.variant == "impala-lm"));
+        assert!(file
+            .runs
+            .iter()
+            .all(|r| r.stage.is_none() && r.variant == "impala-lm"));
     }
 
     #[test]
@@ -425,7 +548,10 @@ mod tests {
         assert_eq!((base.variant, base.aux.len()), (Variant::Impala, 0));
         assert_eq!(p.runs[19].config.aux.len(), 4);
         assert_eq!(p.runs[19].dir, "runs/impala-lm-all-seed4");
-        assert!(p.runs.iter().all(|r| r.config.task == "smoke" && r.config.total_frames == 50_000));
+        assert!(p
+            .runs
+            .iter()
+            .all(|r| r.config.task == "smoke" && r.config.total_frames == 50_000));
         assert!(p.runs.iter().all(|r| r.config.weights == Weights::Learned));
         let file = p.experiment_file();
         assert_eq!(file.runs[0].variant, "impala");
@@ -440,25 +566,40 @@ mod tests {
         assert_eq!(p.runs.len(), 2);
         assert!((p.frames_scale - 0.1).abs() < 1e-12);
         let file = p.experiment_file();
-        let entries: Vec<(&str, Option<u32>, u64)> = file.runs.iter().map(|r| (r.dir.as_str(), r.stage, r.seed)).collect();
+        let entries: Vec<(&str, Option<u32>, u64)> = file
+            .runs
+            .iter()
+            .map(|r| (r.dir.as_str(), r.stage, r.seed))
+            .collect();
         assert_eq!(entries.len(), 8);
         assert_eq!(entries[0], ("runs/curriculum-seed1/stage1", Some(1), 1));
         assert_eq!(entries[7], ("runs/curriculum-seed2/stage4", Some(4), 2));
         o.task = Some("smoke".into());
         let err = plan(&o).unwrap_err().to_string();
-        assert!(err.starts_with("--task = smoke") && err.contains("--frames"), "{err}");
+        assert!(
+            err.starts_with("--task = smoke") && err.contains("--frames"),
+            "{err}"
+        );
     }
 
     #[test]
     fn bad_counts_are_refused() {
-        let err = plan(&options(ExperimentName::Weights, 0)).unwrap_err().to_string();
+        let err = plan(&options(ExperimentName::Weights, 0))
+            .unwrap_err()
+            .to_string();
         assert!(err.starts_with("--seeds = 0"), "{err}");
         let mut o = options(ExperimentName::Weights, 1);
         o.parallel = 0;
-        assert!(plan(&o).unwrap_err().to_string().starts_with("--parallel = 0"));
+        assert!(plan(&o)
+            .unwrap_err()
+            .to_string()
+            .starts_with("--parallel = 0"));
         o.parallel = 1;
         o.frames = Some(0);
-        assert!(plan(&o).unwrap_err().to_string().starts_with("--frames = 0"));
+        assert!(plan(&o)
+            .unwrap_err()
+            .to_string()
+            .starts_with("--frames = 0"));
         o.frames = None;
         o.task = Some("no-such-task".into());
         // The task name is checked when the run starts (it may be a TOML path); the plan holds it.
@@ -480,7 +621,11 @@ mod tests {
         let p = plan(&options(ExperimentName::Weights, 2)).unwrap();
         // learned-seed1 finished; learned-seed2 started (config.toml, no final summary);
         // fixed-seed1 started with an unfinished summary; fixed-seed2 untouched.
-        for (d, finished) in [("runs/learned-seed1", Some(true)), ("runs/learned-seed2", None), ("runs/fixed-seed1", Some(false))] {
+        for (d, finished) in [
+            ("runs/learned-seed1", Some(true)),
+            ("runs/learned-seed2", None),
+            ("runs/fixed-seed1", Some(false)),
+        ] {
             std::fs::create_dir_all(root.join(d)).unwrap();
             std::fs::write(root.join(d).join("config.toml"), "").unwrap();
             if let Some(f) = finished {
@@ -510,9 +655,23 @@ mod tests {
             ]
         );
         let before: Vec<RunStatus> = reports.iter().map(|r| r.before).collect();
-        assert_eq!(before, [RunStatus::Finished, RunStatus::Started, RunStatus::Started, RunStatus::New]);
-        assert_eq!(reports[3].error.as_deref(), Some("boom"), "a failure is reported, the rest go on");
-        let file: ExperimentFile = serde_json::from_str(&std::fs::read_to_string(root.join(EXPERIMENT_FILE)).unwrap()).unwrap();
+        assert_eq!(
+            before,
+            [
+                RunStatus::Finished,
+                RunStatus::Started,
+                RunStatus::Started,
+                RunStatus::New
+            ]
+        );
+        assert_eq!(
+            reports[3].error.as_deref(),
+            Some("boom"),
+            "a failure is reported, the rest go on"
+        );
+        let file: ExperimentFile =
+            serde_json::from_str(&std::fs::read_to_string(root.join(EXPERIMENT_FILE)).unwrap())
+                .unwrap();
         assert_eq!(file, p.experiment_file());
         // Second invocation: only the failed run is trained again.
         let again = Mutex::new(Vec::new());
@@ -521,7 +680,10 @@ mod tests {
             Ok(())
         };
         run_plan(&p, root, 1, &trainer).unwrap();
-        assert_eq!(*again.lock().unwrap(), vec![("runs/fixed-seed2".to_string(), RunStatus::Started)]);
+        assert_eq!(
+            *again.lock().unwrap(),
+            vec![("runs/fixed-seed2".to_string(), RunStatus::Started)]
+        );
         // Another experiment into the same directory is refused.
         let other = plan(&options(ExperimentName::Ablation, 1)).unwrap();
         let err = run_plan(&other, root, 1, &trainer).unwrap_err().to_string();

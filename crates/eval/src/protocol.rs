@@ -77,10 +77,16 @@ pub fn evaluate_with(
     cfg.validate()?;
     let mut runs = Vec::with_capacity(cfg.runs as usize);
     for run in 0..cfg.runs {
-        let episodes = (0..cfg.episodes).map(|e| play(run, e)).collect::<Result<Vec<_>, _>>()?;
+        let episodes = (0..cfg.episodes)
+            .map(|e| play(run, e))
+            .collect::<Result<Vec<_>, _>>()?;
         // §5-6: "the score of each run represents the mean over 10 episodes".
         let mean_return = episodes.iter().map(|e| e.ret).sum::<f64>() / episodes.len() as f64;
-        runs.push(EvalRun { run, mean_return, episodes });
+        runs.push(EvalRun {
+            run,
+            mean_return,
+            episodes,
+        });
     }
     Ok(EvalFile {
         task: cfg.task.name.clone(),
@@ -102,7 +108,11 @@ pub fn play_episode(
     let mut world = World::new(task, world_seed)?;
     agent.begin_episode(&world, agent_seed)?;
     let (w, h) = (task.observation.width, task.observation.height);
-    let mut pixels = if agent.wants_pixels() { vec![0u8; w * h * 3] } else { Vec::new() };
+    let mut pixels = if agent.wants_pixels() {
+        vec![0u8; w * h * 3]
+    } else {
+        Vec::new()
+    };
     let maze = world.maze_text();
     let mut coverage = Coverage::new(world.grid(), w);
     let mut trajectory = Vec::with_capacity(task.episode_steps() as usize);
@@ -122,8 +132,12 @@ pub fn play_episode(
         if !pixels.is_empty() {
             world.render(&mut pixels)?;
         }
-        let action =
-            agent.act(&Observation { world: &world, pixels: &pixels, last_action, last_reward })?;
+        let action = agent.act(&Observation {
+            world: &world,
+            pixels: &pixels,
+            last_action,
+            last_reward,
+        })?;
         // `World::step`'s loop, frame by frame, to watch apples and levels change.
         let mut reward = 0.0;
         for _ in 0..task.action_repeat {
@@ -168,10 +182,11 @@ pub fn play_episode(
 /// Marks the `n` unfound apples nearest to (x, y) as found.
 fn mark_nearest(apples: &mut [Apple], n: usize, x: f32, y: f32) {
     for _ in 0..n {
-        let nearest = apples
-            .iter_mut()
-            .filter(|a| !a.found)
-            .min_by(|a, b| (a.x - x).hypot(a.y - y).total_cmp(&(b.x - x).hypot(b.y - y)));
+        let nearest = apples.iter_mut().filter(|a| !a.found).min_by(|a, b| {
+            (a.x - x)
+                .hypot(a.y - y)
+                .total_cmp(&(b.x - x).hypot(b.y - y))
+        });
         match nearest {
             Some(a) => a.found = true,
             None => return,
@@ -214,14 +229,20 @@ pub fn summarize(file: &EvalFile) -> Summary {
     let mean = run_means.iter().sum::<f64>() / n;
     let mut sorted = run_means.clone();
     sorted.sort_by(f64::total_cmp);
-    let median = if sorted.is_empty() { f64::NAN } else { report::stats::quantile(&sorted, 0.5) };
+    let median = if sorted.is_empty() {
+        f64::NAN
+    } else {
+        report::stats::quantile(&sorted, 0.5)
+    };
     let std = if run_means.len() > 1 {
         (run_means.iter().map(|m| (m - mean).powi(2)).sum::<f64>() / (n - 1.0)).sqrt()
     } else {
         0.0
     };
     let episodes: Vec<&EvalEpisode> = file.runs.iter().flat_map(|r| &r.episodes).collect();
-    let avg = |f: fn(&EvalEpisode) -> f64| episodes.iter().map(|e| f(e)).sum::<f64>() / episodes.len() as f64;
+    let avg = |f: fn(&EvalEpisode) -> f64| {
+        episodes.iter().map(|e| f(e)).sum::<f64>() / episodes.len() as f64
+    };
     Summary {
         mean,
         median,
@@ -237,14 +258,27 @@ pub fn summarize(file: &EvalFile) -> Summary {
 pub fn format_table(file: &EvalFile) -> String {
     let mut out = String::new();
     let mode = if file.greedy { "greedy" } else { "sampled" };
-    let _ = writeln!(out, "{} on {} (seed {}, {mode})", file.agent, file.task, file.seed);
-    let _ = writeln!(out, "{:>4}  {:>8}  {:>7}  {:>7}  {:>6}  {:>6}  {:>7}", "run", "return", "min", "max", "levels", "seen", "visited");
+    let _ = writeln!(
+        out,
+        "{} on {} (seed {}, {mode})",
+        file.agent, file.task, file.seed
+    );
+    let _ = writeln!(
+        out,
+        "{:>4}  {:>8}  {:>7}  {:>7}  {:>6}  {:>6}  {:>7}",
+        "run", "return", "min", "max", "levels", "seen", "visited"
+    );
     for run in &file.runs {
         let rets = run.episodes.iter().map(|e| e.ret);
         let min = rets.clone().fold(f64::INFINITY, f64::min);
         let max = rets.fold(f64::NEG_INFINITY, f64::max);
         let n = run.episodes.len() as f64;
-        let levels = run.episodes.iter().map(|e| f64::from(e.levels)).sum::<f64>() / n;
+        let levels = run
+            .episodes
+            .iter()
+            .map(|e| f64::from(e.levels))
+            .sum::<f64>()
+            / n;
         let seen = run.episodes.iter().map(|e| e.coverage_seen).sum::<f64>() / n;
         let visited = run.episodes.iter().map(|e| e.coverage_visited).sum::<f64>() / n;
         let _ = writeln!(
@@ -278,7 +312,10 @@ pub fn write_eval_file(path: &Path, file: &EvalFile) -> Result<(), EvalError> {
     if let Some(parent) = path.parent().filter(|p| !p.as_os_str().is_empty()) {
         std::fs::create_dir_all(parent).map_err(|e| EvalError::io(parent, e))?;
     }
-    let json = serde_json::to_string(file).map_err(|source| EvalError::Json { path: path.into(), source })?;
+    let json = serde_json::to_string(file).map_err(|source| EvalError::Json {
+        path: path.into(),
+        source,
+    })?;
     std::fs::write(path, json).map_err(|e| EvalError::io(path, e))
 }
 
@@ -335,27 +372,50 @@ mod tests {
         // targets/min: mean of 3·(r + e) over all 12 episodes = 3 · 2.5.
         assert!((s.targets_per_minute - 7.5).abs() < 1e-12);
         let table = format_table(&file);
-        assert!(table.contains("mean 2.500, median 2.500, std 1.291"), "{table}");
+        assert!(
+            table.contains("mean 2.500, median 2.500, std 1.291"),
+            "{table}"
+        );
         assert_eq!(table.lines().count(), 2 + 4 + 1);
         // An odd count: the median is the middle value.
-        let file = evaluate_with(&config(3, 1), |r, _| Ok(episode([7.0, 1.0, 4.0][r as usize]))).unwrap();
+        let file = evaluate_with(&config(3, 1), |r, _| {
+            Ok(episode([7.0, 1.0, 4.0][r as usize]))
+        })
+        .unwrap();
         let s = summarize(&file);
         assert_eq!((s.mean, s.median), (4.0, 4.0));
-        assert_eq!(summarize(&evaluate_with(&config(1, 2), |_, e| Ok(episode(e.into()))).unwrap()).std, 0.0);
+        assert_eq!(
+            summarize(&evaluate_with(&config(1, 2), |_, e| Ok(episode(e.into()))).unwrap()).std,
+            0.0
+        );
     }
 
     #[test]
     fn zero_runs_or_episodes_are_refused() {
-        let err = evaluate_with(&config(0, 3), |_, _| Ok(episode(0.0))).unwrap_err().to_string();
+        let err = evaluate_with(&config(0, 3), |_, _| Ok(episode(0.0)))
+            .unwrap_err()
+            .to_string();
         assert!(err.starts_with("--runs = 0: must be at least 1"), "{err}");
-        let err = evaluate_with(&config(2, 0), |_, _| Ok(episode(0.0))).unwrap_err().to_string();
+        let err = evaluate_with(&config(2, 0), |_, _| Ok(episode(0.0)))
+            .unwrap_err()
+            .to_string();
         assert!(err.starts_with("--episodes = 0"), "{err}");
     }
 
     #[test]
     fn nearest_unfound_apples_are_marked() {
-        let apple = |x: f32, found| Apple { cell: (0, 0), x, y: 0.0, found };
-        let mut apples = [apple(0.0, true), apple(10.0, false), apple(300.0, false), apple(20.0, false)];
+        let apple = |x: f32, found| Apple {
+            cell: (0, 0),
+            x,
+            y: 0.0,
+            found,
+        };
+        let mut apples = [
+            apple(0.0, true),
+            apple(10.0, false),
+            apple(300.0, false),
+            apple(20.0, false),
+        ];
         mark_nearest(&mut apples, 2, 1.0, 0.0);
         assert_eq!(apples.map(|a| a.found), [true, true, false, true]);
         mark_nearest(&mut apples, 5, 1.0, 0.0);

@@ -2,7 +2,10 @@
 //! planner on a hand-made maze.
 
 use eval::seeds::{agent_seed, world_seed};
-use eval::{evaluate, play_episode, Agent, EvalConfig, FrontierAgent, FrontierConfig, Observation, RandomAgent};
+use eval::{
+    evaluate, play_episode, Agent, EvalConfig, FrontierAgent, FrontierConfig, Observation,
+    RandomAgent,
+};
 use lab::{Action, TaskConfig, World};
 
 /// Two rooms joined by a corridor and a dead-end pocket; 4 `A` cells for 4 apples, so every
@@ -51,11 +54,26 @@ fn frontier_planner_finds_every_apple_of_a_hand_made_maze() {
         // The first level's four apples, all found.
         let first: Vec<_> = ep.targets.iter().filter(|t| t.level == 0).collect();
         assert_eq!(first.len(), 4);
-        assert!(first.iter().all(|t| t.found), "seed {seed}: {:?}", ep.targets);
+        assert!(
+            first.iter().all(|t| t.found),
+            "seed {seed}: {:?}",
+            ep.targets
+        );
         // Within 30 s (450 of the 900 steps): the second level starts by then.
-        let cleared_at = ep.trajectory.iter().position(|w| w.2 == 1).expect("level 1 reached");
-        assert!(cleared_at < 450, "seed {seed}: level cleared only at step {cleared_at}");
-        assert!(ep.coverage_seen > 0.9, "seed {seed}: seen {}", ep.coverage_seen);
+        let cleared_at = ep
+            .trajectory
+            .iter()
+            .position(|w| w.2 == 1)
+            .expect("level 1 reached");
+        assert!(
+            cleared_at < 450,
+            "seed {seed}: level cleared only at step {cleared_at}"
+        );
+        assert!(
+            ep.coverage_seen > 0.9,
+            "seed {seed}: seen {}",
+            ep.coverage_seen
+        );
         assert_eq!(ep.targets_found as f64, ep.ret);
     }
 }
@@ -69,7 +87,10 @@ fn episodes_are_recorded_consistently() {
     assert_eq!(ep.frames, u64::from(task.episode_frames()));
     assert_eq!(ep.maze, World::new(&task, 11).unwrap().maze_text());
     assert_eq!(ep.targets_found as f64, ep.ret, "every reward is one apple");
-    assert_eq!(ep.targets.iter().filter(|t| t.found).count() as u32, ep.targets_found);
+    assert_eq!(
+        ep.targets.iter().filter(|t| t.found).count() as u32,
+        ep.targets_found
+    );
     assert_eq!(ep.targets.len(), task.targets * ep.levels as usize);
     assert!(ep.trajectory.iter().all(|w| w.2 < ep.levels));
     assert!((0.0..=1.0).contains(&ep.coverage_visited) && ep.coverage_visited > 0.0);
@@ -85,9 +106,17 @@ fn a_spinner_sees_around_and_visits_one_cell() {
     let ep = play_episode(&task, 0, 0, &mut Spinner).unwrap();
     assert_eq!(ep.ret, 0.0);
     // 57 floor cells; only the spawn cell is visited.
-    assert!((ep.coverage_visited - 1.0 / 57.0).abs() < 1e-12, "{}", ep.coverage_visited);
+    assert!(
+        (ep.coverage_visited - 1.0 / 57.0).abs() < 1e-12,
+        "{}",
+        ep.coverage_visited
+    );
     // A full turn from (1,1) sees at least the first room (3 × 3), not the hidden rooms.
-    assert!(ep.coverage_seen >= 9.0 / 57.0 - 1e-12, "{}", ep.coverage_seen);
+    assert!(
+        ep.coverage_seen >= 9.0 / 57.0 - 1e-12,
+        "{}",
+        ep.coverage_seen
+    );
     assert!(ep.coverage_seen < 0.5, "{}", ep.coverage_seen);
     assert_eq!(ep.targets_per_minute, 0.0);
 }
@@ -104,7 +133,12 @@ fn every_agent_faces_the_same_mazes() {
         checkpoint: None,
     };
     let random = evaluate(&cfg, &mut RandomAgent::new(), |_, _, _| {}).unwrap();
-    let frontier = evaluate(&cfg, &mut FrontierAgent::new(FrontierConfig::default()), |_, _, _| {}).unwrap();
+    let frontier = evaluate(
+        &cfg,
+        &mut FrontierAgent::new(FrontierConfig::default()),
+        |_, _, _| {},
+    )
+    .unwrap();
     for (a, b) in random.runs.iter().zip(&frontier.runs) {
         for (e, (x, y)) in a.episodes.iter().zip(&b.episodes).enumerate() {
             assert_eq!(x.maze, y.maze);

@@ -90,7 +90,12 @@ impl OccupancyGrid {
     pub fn new(width: f32, height: f32, cell: f32) -> OccupancyGrid {
         let cols = (width / cell).ceil().max(1.0) as usize;
         let rows = (height / cell).ceil().max(1.0) as usize;
-        OccupancyGrid { cols, rows, cell, cells: vec![Occupancy::Unknown; cols * rows] }
+        OccupancyGrid {
+            cols,
+            rows,
+            cell,
+            cells: vec![Occupancy::Unknown; cols * rows],
+        }
     }
 
     /// Cells across (x).
@@ -121,7 +126,8 @@ impl OccupancyGrid {
 
     /// State of (i, j); outside the grid is [`Occupancy::Occupied`].
     pub fn get(&self, i: i64, j: i64) -> Occupancy {
-        self.index(i, j).map_or(Occupancy::Occupied, |k| self.cells[k])
+        self.index(i, j)
+            .map_or(Occupancy::Occupied, |k| self.cells[k])
     }
 
     /// Sets (i, j) if inside.
@@ -133,7 +139,10 @@ impl OccupancyGrid {
 
     /// The cell containing world point (x, y).
     pub fn cell_of(&self, x: f32, y: f32) -> (i64, i64) {
-        ((x / self.cell).floor() as i64, (y / self.cell).floor() as i64)
+        (
+            (x / self.cell).floor() as i64,
+            (y / self.cell).floor() as i64,
+        )
     }
 
     /// World centre of cell (i, j).
@@ -163,12 +172,23 @@ impl OccupancyGrid {
     /// Whether (i, j) is a frontier cell: free, with an unknown 4-neighbour.
     pub fn is_frontier(&self, i: i64, j: i64) -> bool {
         self.get(i, j) == Occupancy::Free
-            && NEIGHBOURS_4.iter().any(|(di, dj)| self.get(i + di, j + dj) == Occupancy::Unknown)
+            && NEIGHBOURS_4
+                .iter()
+                .any(|(di, dj)| self.get(i + di, j + dj) == Occupancy::Unknown)
     }
 }
 
 const NEIGHBOURS_4: [(i64, i64); 4] = [(1, 0), (0, 1), (-1, 0), (0, -1)];
-const NEIGHBOURS_8: [(i64, i64); 8] = [(1, 0), (1, 1), (0, 1), (-1, 1), (-1, 0), (-1, -1), (0, -1), (1, -1)];
+const NEIGHBOURS_8: [(i64, i64); 8] = [
+    (1, 0),
+    (1, 1),
+    (0, 1),
+    (-1, 1),
+    (-1, 0),
+    (-1, -1),
+    (0, -1),
+    (1, -1),
+];
 const UNSEEN: u32 = u32::MAX;
 
 /// Breadth-first search scratch over an [`OccupancyGrid`], reused every step.
@@ -194,14 +214,18 @@ impl Bfs {
         self.parent.resize(n, UNSEEN);
         self.order.clear();
         self.queue.clear();
-        let Some(s) = map.index(start.0, start.1) else { return };
+        let Some(s) = map.index(start.0, start.1) else {
+            return;
+        };
         self.dist[s] = 0;
         self.queue.push_back(s as u32);
         while let Some(k) = self.queue.pop_front() {
             self.order.push(k);
             let (i, j) = map.coords(k as usize);
             for (di, dj) in NEIGHBOURS_4 {
-                let Some(m) = map.index(i + di, j + dj) else { continue };
+                let Some(m) = map.index(i + di, j + dj) else {
+                    continue;
+                };
                 if self.dist[m] == UNSEEN && map.cells[m] == Occupancy::Free {
                     self.dist[m] = self.dist[k as usize] + 1;
                     self.parent[m] = k;
@@ -267,7 +291,9 @@ impl Frontiers {
                 *self.sizes.last_mut().expect("pushed above") += 1;
                 let (ci, cj) = map.coords(c);
                 for (di, dj) in NEIGHBOURS_8 {
-                    let Some(m) = map.index(ci + di, cj + dj) else { continue };
+                    let Some(m) = map.index(ci + di, cj + dj) else {
+                        continue;
+                    };
                     if self.label[m] == 0 && map.is_frontier(ci + di, cj + dj) {
                         self.label[m] = region;
                         self.stack.push(m);
@@ -296,9 +322,15 @@ impl Frontiers {
 /// is never chosen: standing on a frontier, the way on is to one of its neighbours (or to
 /// look around).
 pub fn nearest_frontier(bfs: &Bfs, frontiers: &Frontiers, min_size: usize) -> Option<usize> {
-    let frontier = |k: &&u32| bfs.dist(**k as usize) != Some(0) && frontiers.region_size(**k as usize) > 0;
-    let big = bfs.order().iter().filter(frontier).find(|k| frontiers.region_size(**k as usize) >= min_size);
-    big.or_else(|| bfs.order().iter().find(frontier)).map(|k| *k as usize)
+    let frontier =
+        |k: &&u32| bfs.dist(**k as usize) != Some(0) && frontiers.region_size(**k as usize) > 0;
+    let big = bfs
+        .order()
+        .iter()
+        .filter(frontier)
+        .find(|k| frontiers.region_size(**k as usize) >= min_size);
+    big.or_else(|| bfs.order().iter().find(frontier))
+        .map(|k| *k as usize)
 }
 
 /// What the planner is heading for.
@@ -407,10 +439,19 @@ impl FrontierAgent {
         self.sensor.scan(grid, x, y, yaw, &mut self.ranges);
         for k in 0..self.ranges.len() {
             let angle = self.sensor.angle(k, yaw);
-            self.map.integrate_ray(x, y, angle, self.ranges[k], self.cfg.max_range);
+            self.map
+                .integrate_ray(x, y, angle, self.ranges[k], self.cfg.max_range);
         }
         self.visible.clear();
-        visible_apples(grid, world.apples(), x, y, yaw, self.cfg.max_range, &mut self.visible);
+        visible_apples(
+            grid,
+            world.apples(),
+            x,
+            y,
+            yaw,
+            self.cfg.max_range,
+            &mut self.visible,
+        );
         // A sight line to an apple is free space.
         for &(ax, ay) in &self.visible {
             let (dx, dy) = (ax - x, ay - y);
@@ -421,7 +462,8 @@ impl FrontierAgent {
         // Forget apples that should be in view but are not (picked up), or that we touch.
         let (visible, range) = (&self.visible, self.cfg.max_range);
         self.apples.retain(|&(ax, ay)| {
-            let gone = in_view(grid, x, y, yaw, ax, ay, range) && !visible.iter().any(|v| same(*v, (ax, ay)));
+            let gone = in_view(grid, x, y, yaw, ax, ay, range)
+                && !visible.iter().any(|v| same(*v, (ax, ay)));
             !gone && !touches(x - ax, y - ay, z - APPLE_Z)
         });
         for &v in &self.visible {
@@ -494,14 +536,22 @@ impl FrontierAgent {
             }
         }
         let far = last.min(self.cfg.lookahead);
-        (2..=far).rev().map(centre).find(|&p| self.clear_line(from, p)).unwrap_or_else(|| centre(far.min(1)))
+        (2..=far)
+            .rev()
+            .map(centre)
+            .find(|&p| self.clear_line(from, p))
+            .unwrap_or_else(|| centre(far.min(1)))
     }
 
     /// Step (6) plus stuck handling.
     fn steer(&mut self, (x, y): (f32, f32), yaw: f32, (tx, ty): (f32, f32)) -> Action {
         let err = wrap_deg((ty - y).atan2(tx - x).to_degrees() - yaw);
         if err.abs() > self.cfg.turn_threshold_deg {
-            return if err > 0.0 { Action::LookLeft } else { Action::LookRight };
+            return if err > 0.0 {
+                Action::LookLeft
+            } else {
+                Action::LookRight
+            };
         }
         let (ox, oy) = self.recent[self.steps % STUCK_STEPS];
         if self.steps >= STUCK_STEPS && (x - ox).hypot(y - oy) < STUCK_DIST {
@@ -648,7 +698,11 @@ mod tests {
         // (4,1) is reached around the top: (0,0)→(0,1)→(0,2)→(1,2)…(4,2)→(4,1): 7 steps.
         assert_eq!(bfs.dist(k(4, 2)), Some(6));
         assert_eq!(bfs.dist(k(4, 1)), Some(7));
-        assert_eq!(bfs.dist(k(2, 0)), None, "unknown cells are not walked through");
+        assert_eq!(
+            bfs.dist(k(2, 0)),
+            None,
+            "unknown cells are not walked through"
+        );
         assert_eq!(nearest_frontier(&bfs, &frontiers, 1), Some(k(1, 0)));
         assert_eq!(bfs.dist(k(5, 0)), Some(9));
         // Preferring regions of ≥ 2 cells skips the single cell next door.
@@ -658,13 +712,28 @@ mod tests {
         let mut path = Vec::new();
         bfs.path_to(k(4, 1), &mut path);
         let cells: Vec<(i64, i64)> = path.iter().map(|&c| map.coords(c as usize)).collect();
-        assert_eq!(cells, vec![(0, 0), (0, 1), (0, 2), (1, 2), (2, 2), (3, 2), (4, 2), (4, 1)]);
+        assert_eq!(
+            cells,
+            vec![
+                (0, 0),
+                (0, 1),
+                (0, 2),
+                (1, 2),
+                (2, 2),
+                (3, 2),
+                (4, 2),
+                (4, 1)
+            ]
+        );
         // Standing on the frontier cell (1,0), the next one is chosen, never the start.
         let mut from_frontier = Bfs::default();
         from_frontier.run(&map, (1, 0));
         // (1,0) → (0,0) → (0,1) → (0,2) → (1,2) → (2,2) → (3,2) → (4,2).
         assert_eq!(from_frontier.dist(k(4, 2)), Some(7));
-        assert_eq!(nearest_frontier(&from_frontier, &frontiers, 1), Some(k(4, 2)));
+        assert_eq!(
+            nearest_frontier(&from_frontier, &frontiers, 1),
+            Some(k(4, 2))
+        );
     }
 
     #[test]

@@ -67,11 +67,20 @@ pub fn resolve_checkpoint(path: &Path) -> Result<PathBuf, EvalError> {
 impl CheckpointAgent {
     /// Restores the network of the checkpoint at `path` (file or run directory) on `device`,
     /// built for `task`'s observation and local-map sizes.
-    pub fn load(path: &Path, task: &TaskConfig, device: Device, greedy: bool) -> Result<CheckpointAgent, EvalError> {
+    pub fn load(
+        path: &Path,
+        task: &TaskConfig,
+        device: Device,
+        greedy: bool,
+    ) -> Result<CheckpointAgent, EvalError> {
         let path = resolve_checkpoint(path)?;
         let ckpt = CheckpointDir::load(&path).map_err(agent_err)?;
-        let config = ExperimentConfig::from_toml(&ckpt.meta.config)
-            .map_err(|e| agent_err(format!("{}: the run configuration inside does not parse: {e}", path.display())))?;
+        let config = ExperimentConfig::from_toml(&ckpt.meta.config).map_err(|e| {
+            agent_err(format!(
+                "{}: the run configuration inside does not parse: {e}",
+                path.display()
+            ))
+        })?;
         let acfg = impala::batch::agent_config(
             &config,
             task.observation.height,
@@ -138,15 +147,26 @@ impl Agent for CheckpointAgent {
                 self.width
             )));
         }
-        let obs = Tensor::from_slice(o.pixels).view([1, self.height, self.width, 3]).to_device(self.device); // [1, H, W, 3] u8
-        let prev = Tensor::from_slice(&[o.last_action.map_or(0, |a| a.index() as i64)]).to_device(self.device); // [1]
+        let obs = Tensor::from_slice(o.pixels)
+            .view([1, self.height, self.width, 3])
+            .to_device(self.device); // [1, H, W, 3] u8
+        let prev = Tensor::from_slice(&[o.last_action.map_or(0, |a| a.index() as i64)])
+            .to_device(self.device); // [1]
         let reward = Tensor::from_slice(&[o.last_reward]).to_device(self.device); // [1]
         let done = Tensor::from_slice(&[self.first]).to_device(self.device); // [1]
-        let (out, next) = tch::no_grad(|| self.net.step(&obs, &prev, &reward, &done, &self.state)).map_err(agent_err)?;
+        let (out, next) = tch::no_grad(|| self.net.step(&obs, &prev, &reward, &done, &self.state))
+            .map_err(agent_err)?;
         self.state = next;
         self.first = false;
-        let action = if self.greedy { out.policy_logits.argmax(-1, false) } else { out.action }; // [1] i64
-        let index = action.to_device(Device::Cpu).to_kind(Kind::Int64).int64_value(&[0]);
+        let action = if self.greedy {
+            out.policy_logits.argmax(-1, false)
+        } else {
+            out.action
+        }; // [1] i64
+        let index = action
+            .to_device(Device::Cpu)
+            .to_kind(Kind::Int64)
+            .int64_value(&[0]);
         Action::from_index(index).map_err(EvalError::from)
     }
 }

@@ -7,7 +7,9 @@ mod learned;
 mod random;
 pub mod sensor;
 
-pub use frontier::{nearest_frontier, Bfs, FrontierAgent, FrontierConfig, Frontiers, Occupancy, OccupancyGrid};
+pub use frontier::{
+    nearest_frontier, Bfs, FrontierAgent, FrontierConfig, Frontiers, Occupancy, OccupancyGrid,
+};
 pub use learned::{resolve_checkpoint, CheckpointAgent};
 pub use random::RandomAgent;
 

@@ -15,7 +15,9 @@ pub struct RandomAgent {
 impl RandomAgent {
     /// A random agent (reseeded at every episode).
     pub fn new() -> RandomAgent {
-        RandomAgent { rng: Pcg64::seed_from_u64(0) }
+        RandomAgent {
+            rng: Pcg64::seed_from_u64(0),
+        }
     }
 }
 

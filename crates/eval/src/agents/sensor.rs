@@ -56,7 +56,15 @@ impl RangeSensor {
 /// Whether the point (px, py) would be in view from (x, y) looking along `yaw_deg`: inside
 /// the field of view, within `max_range`, and with no wall in between (a ray to it, cast
 /// with the renderer's caster, reaches it).
-pub fn in_view(grid: &Grid, x: f32, y: f32, yaw_deg: f32, px: f32, py: f32, max_range: f32) -> bool {
+pub fn in_view(
+    grid: &Grid,
+    x: f32,
+    y: f32,
+    yaw_deg: f32,
+    px: f32,
+    py: f32,
+    max_range: f32,
+) -> bool {
     let (dx, dy) = (px - x, py - y);
     let dist = dx.hypot(dy);
     if dist > max_range {
@@ -115,22 +123,59 @@ mod tests {
     fn view_test_checks_fov_range_and_walls() {
         let grid = Grid::from_rows(&["*****", "*...*", "***.*", "*...*", "*****"]);
         // Eye at (1,1) = (150, 350).
-        assert!(in_view(&grid, 150.0, 350.0, 0.0, 350.0, 350.0, 800.0), "straight ahead");
-        assert!(!in_view(&grid, 150.0, 350.0, 180.0, 350.0, 350.0, 800.0), "behind");
-        assert!(!in_view(&grid, 150.0, 350.0, 0.0, 350.0, 350.0, 150.0), "out of range");
+        assert!(
+            in_view(&grid, 150.0, 350.0, 0.0, 350.0, 350.0, 800.0),
+            "straight ahead"
+        );
+        assert!(
+            !in_view(&grid, 150.0, 350.0, 180.0, 350.0, 350.0, 800.0),
+            "behind"
+        );
+        assert!(
+            !in_view(&grid, 150.0, 350.0, 0.0, 350.0, 350.0, 150.0),
+            "out of range"
+        );
         // (3,1) = (150, 150) is straight south behind the wall row 2.
-        assert!(!in_view(&grid, 150.0, 350.0, -90.0, 150.0, 150.0, 800.0), "occluded");
-        assert!(!in_view(&grid, 150.0, 350.0, 0.0, 150.0, 320.0, 800.0), "outside the fov (90° right)");
-        assert!(in_view(&grid, 150.0, 350.0, -60.0, 150.0, 320.0, 800.0), "30° off the axis");
+        assert!(
+            !in_view(&grid, 150.0, 350.0, -90.0, 150.0, 150.0, 800.0),
+            "occluded"
+        );
+        assert!(
+            !in_view(&grid, 150.0, 350.0, 0.0, 150.0, 320.0, 800.0),
+            "outside the fov (90° right)"
+        );
+        assert!(
+            in_view(&grid, 150.0, 350.0, -60.0, 150.0, 320.0, 800.0),
+            "30° off the axis"
+        );
         assert_eq!(wrap_deg(190.0), -170.0);
         assert_eq!(wrap_deg(-180.0), -180.0);
         let apples = [
-            Apple { cell: (1, 3), x: 350.0, y: 350.0, found: false },
-            Apple { cell: (1, 2), x: 250.0, y: 350.0, found: true },
-            Apple { cell: (3, 1), x: 150.0, y: 150.0, found: false },
+            Apple {
+                cell: (1, 3),
+                x: 350.0,
+                y: 350.0,
+                found: false,
+            },
+            Apple {
+                cell: (1, 2),
+                x: 250.0,
+                y: 350.0,
+                found: true,
+            },
+            Apple {
+                cell: (3, 1),
+                x: 150.0,
+                y: 150.0,
+                found: false,
+            },
         ];
         let mut out = Vec::new();
         visible_apples(&grid, &apples, 150.0, 350.0, 0.0, 800.0, &mut out);
-        assert_eq!(out, vec![(350.0, 350.0)], "found apples and occluded ones are not seen");
+        assert_eq!(
+            out,
+            vec![(350.0, 350.0)],
+            "found apples and occluded ones are not seen"
+        );
     }
 }

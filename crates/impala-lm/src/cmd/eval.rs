@@ -5,7 +5,10 @@
 use std::path::PathBuf;
 
 use anyhow::{bail, Context};
-use eval::{evaluate, format_table, write_eval_file, Agent, CheckpointAgent, EvalConfig, FrontierAgent, FrontierConfig, RandomAgent};
+use eval::{
+    evaluate, format_table, write_eval_file, Agent, CheckpointAgent, EvalConfig, FrontierAgent,
+    FrontierConfig, RandomAgent,
+};
 
 /// Who plays.
 #[derive(clap::ValueEnum, Clone, Copy, Debug, PartialEq, Eq)]
@@ -81,14 +84,21 @@ pub fn run(args: Args) -> anyhow::Result<()> {
                 .with_context(|| format!("loading {}", path.display()))?;
             let repeat = agent.config().hyper.action_repeat as u32;
             if repeat != task.action_repeat {
-                tracing::info!("the agent was trained with action repeat {repeat}; using it on `{}`", task.name);
+                tracing::info!(
+                    "the agent was trained with action repeat {repeat}; using it on `{}`",
+                    task.name
+                );
                 task.action_repeat = repeat;
             }
             let (name, file) = (agent.variant_name(), agent.path().display().to_string());
             (Box::new(agent), name, Some(file))
         }
         AgentKind::Random => (Box::new(RandomAgent::new()), "random", None),
-        AgentKind::Frontier => (Box::new(FrontierAgent::new(FrontierConfig::default())), "frontier", None),
+        AgentKind::Frontier => (
+            Box::new(FrontierAgent::new(FrontierConfig::default())),
+            "frontier",
+            None,
+        ),
     };
     let name = args.label.clone().unwrap_or_else(|| name.to_string());
     let cfg = EvalConfig {
@@ -102,7 +112,12 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     };
     cfg.validate()?;
     let out = args.out.clone().unwrap_or_else(|| {
-        PathBuf::from("eval").join(format!("{}-{}-seed{}.json", cfg.task.name, name.replace(['/', ' '], "_"), cfg.seed))
+        PathBuf::from("eval").join(format!(
+            "{}-{}-seed{}.json",
+            cfg.task.name,
+            name.replace(['/', ' '], "_"),
+            cfg.seed
+        ))
     });
     let file = evaluate(&cfg, agent.as_mut(), |run, episode, result| {
         tracing::info!(

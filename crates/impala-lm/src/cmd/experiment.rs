@@ -46,8 +46,15 @@ pub struct Args {
 fn parse_frames(s: &str) -> Result<u64, String> {
     s.parse::<u64>()
         .ok()
-        .or_else(|| s.parse::<f64>().ok().filter(|f| f.is_finite() && *f >= 1.0 && f.fract() == 0.0).map(|f| f as u64))
-        .ok_or_else(|| format!("`{s}` is not a frame count; give a positive integer such as 200000 or 2e5"))
+        .or_else(|| {
+            s.parse::<f64>()
+                .ok()
+                .filter(|f| f.is_finite() && *f >= 1.0 && f.fract() == 0.0)
+                .map(|f| f as u64)
+        })
+        .ok_or_else(|| {
+            format!("`{s}` is not a frame count; give a positive integer such as 200000 or 2e5")
+        })
 }
 
 /// Runs `impala-lm experiment`.
@@ -59,26 +66,59 @@ pub fn run(args: Args) -> anyhow::Result<()> {
             .split_once('=')
             .with_context(|| format!("--set {kv:?}: expected KEY=VALUE, e.g. --set device=cuda"))?;
         let k = k.trim();
-        if ["variant", "aux", "weights", "seed", "task", "total_frames", "out"].contains(&k) {
+        if [
+            "variant",
+            "aux",
+            "weights",
+            "seed",
+            "task",
+            "total_frames",
+            "out",
+        ]
+        .contains(&k)
+        {
             bail!("--set {k}=…: `{k}` is set by the experiment per run; use --task / --frames / --seeds / --out");
         }
         overrides.push((k.to_string(), v.trim().to_string()));
     }
-    let base = ExperimentConfig::load(args.config.as_deref(), &overrides).context("invalid shared configuration")?;
-    let opts = ExperimentOptions { name, seeds: args.seeds, frames: args.frames, task: args.task.clone(), parallel: args.parallel, base };
+    let base = ExperimentConfig::load(args.config.as_deref(), &overrides)
+        .context("invalid shared configuration")?;
+    let opts = ExperimentOptions {
+        name,
+        seeds: args.seeds,
+        frames: args.frames,
+        task: args.task.clone(),
+        parallel: args.parallel,
+        base,
+    };
     let plan = plan(&opts)?;
-    let root = args.out.clone().unwrap_or_else(|| PathBuf::from("experiments").join(name.name()));
+    let root = args
+        .out
+        .clone()
+        .unwrap_or_else(|| PathBuf::from("experiments").join(name.name()));
     let stop = StopFlag::with_signals().context("installing the SIGINT/SIGTERM handler")?;
     // One progress bar at a time; parallel runs log instead.
     let progress = !args.no_progress && args.parallel == 1;
-    tracing::info!("experiment `{}`: {} runs into {}", name.name(), plan.runs.len(), root.display());
-    let trainer = |run: &eval::experiment::PlannedRun, run_root: &std::path::Path, status: RunStatus| {
-        if stop.is_set() {
-            return Err("not started: stop requested".to_string());
-        }
-        tracing::info!("{} seed {}: {:?} → training into {}", run.label, run.seed, status, run_root.display());
-        train_run(&plan, run, run_root, status, progress, &stop)
-    };
+    tracing::info!(
+        "experiment `{}`: {} runs into {}",
+        name.name(),
+        plan.runs.len(),
+        root.display()
+    );
+    let trainer =
+        |run: &eval::experiment::PlannedRun, run_root: &std::path::Path, status: RunStatus| {
+            if stop.is_set() {
+                return Err("not started: stop requested".to_string());
+            }
+            tracing::info!(
+                "{} seed {}: {:?} → training into {}",
+                run.label,
+                run.seed,
+                status,
+                run_root.display()
+            );
+            train_run(&plan, run, run_root, status, progress, &stop)
+        };
     let reports = run_plan(&plan, &root, args.parallel, &trainer)?;
     let mut failed = 0;
     for r in &reports {
@@ -94,8 +134,15 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         eprintln!("{} seed {}: {what}", r.label, r.seed);
     }
     if failed > 0 {
-        bail!("{failed} of {} runs did not finish; run the same command again to resume them", reports.len());
+        bail!(
+            "{failed} of {} runs did not finish; run the same command again to resume them",
+            reports.len()
+        );
     }
-    eprintln!("all {} runs finished; `impala-lm report {}` draws the figures", reports.len(), root.display());
+    eprintln!(
+        "all {} runs finished; `impala-lm report {}` draws the figures",
+        reports.len(),
+        root.display()
+    );
     Ok(())
 }
