@@ -1,7 +1,9 @@
 //! Learner-step and inference timings of the full IMPALA-LM network (Appendix A sizes) for the
 //! three layouts: fp32 NCHW (reference), channels-last, channels-last + bf16 encoder.
 //! `cargo bench -p agent --bench learner` (env `AGENT_BENCH_THREADS`, default 2;
-//! `AGENT_BENCH_DEVICE=cuda` to time on a GPU; `AGENT_BENCH_UPDATES`, default 3).
+//! `AGENT_BENCH_DEVICE=cuda` to time on a GPU; `AGENT_BENCH_UPDATES`, default 3;
+//! `AGENT_BENCH_LAYOUTS=bf16` to time only matching layouts; `AGENT_BENCH_BREAKDOWN=1` for the
+//! encoder / unroll / backward split).
 
 use std::time::Instant;
 
@@ -33,6 +35,15 @@ fn batch(cfg: &AgentConfig, learner: &Learner, device: Device) -> Batch {
     }
 }
 
+/// The layouts to time: all three, or those whose name contains `AGENT_BENCH_LAYOUTS`.
+fn layouts() -> Vec<(&'static str, bool, bool)> {
+    let filter = std::env::var("AGENT_BENCH_LAYOUTS").unwrap_or_default();
+    [("fp32 NCHW", false, false), ("fp32 channels-last", true, false), ("bf16 channels-last", true, true)]
+        .into_iter()
+        .filter(|(n, _, _)| n.contains(filter.as_str()))
+        .collect()
+}
+
 /// CPU seconds used by the whole process so far (utime + stime of `/proc/self/stat`, clock
 /// ticks of 1/100 s): on a shared machine this, not wall time, says what the work costs.
 fn cpu_seconds() -> f64 {
@@ -46,6 +57,41 @@ fn cpu_seconds() -> f64 {
             .unwrap_or(f64::NAN)
     };
     (tick(11) + tick(12)) / 100.0
+}
+
+/// Where a learner step's time goes, per layout (AGENT_BENCH_BREAKDOWN=1): encoder forward,
+/// encoder forward + backward, whole-network unroll forward, losses + backward.
+fn breakdown(device: Device, reps: usize) -> Result<(), agent::AgentError> {
+    println!("| layout | encoder fwd | encoder fwd+bwd | unroll fwd | losses+bwd | (wall s / process CPU s, mean of {reps}) |");
+    println!("|---|---|---|---|---|---|");
+    for (name, channels_last, bf16) in layouts() {
+        let cfg = AgentConfig { channels_last, bf16, ..AgentConfig::default() };
+        tch::manual_seed(0);
+        let learner = Learner::new(&cfg, device)?;
+        let b = batch(&cfg, &learner, device);
+        let net = learner.network();
+        let obs = b.obs.reshape([T1 * B, cfg.obs_height, cfg.obs_width, 3]);
+        let time = |f: &dyn Fn()| {
+            f(); // warm-up
+            let (w0, c0) = (Instant::now(), cpu_seconds());
+            for _ in 0..reps {
+                f();
+            }
+            (w0.elapsed().as_secs_f64() / reps as f64, (cpu_seconds() - c0) / reps as f64)
+        };
+        let enc_fwd = time(&|| {
+            let _ = tch::no_grad(|| net.encode(&obs)).sum(Kind::Float).double_value(&[]);
+        });
+        let enc_bwd = time(&|| net.encode(&obs).sum(Kind::Float).backward());
+        let unroll = time(&|| {
+            let out = tch::no_grad(|| net.unroll(&b.obs, &b.actions, &b.rewards, &b.dones, &b.initial_state)).unwrap();
+            let _ = out.baseline.sum(Kind::Float).double_value(&[]);
+        });
+        let loss_bwd = time(&|| learner.losses(&b).unwrap().total.backward());
+        let f = |(w, c): (f64, f64)| format!("{w:.2} / {c:.2}");
+        println!("| {name} | {} | {} | {} | {} | |", f(enc_fwd), f(enc_bwd), f(unroll), f(loss_bwd));
+    }
+    Ok(())
 }
 
 fn median(mut v: Vec<f64>) -> f64 {
@@ -67,14 +113,13 @@ fn main() -> Result<(), agent::AgentError> {
         _ => Device::Cpu,
     };
     set_torch_threads(threads);
+    if std::env::var("AGENT_BENCH_BREAKDOWN").is_ok() {
+        return breakdown(device, updates);
+    }
     println!("agent learner bench: device {device:?}, {threads} torch threads, batch {B}×{T1}, {updates} timed updates");
     println!("| layout | learner step, wall s (median) | learner step, process CPU s (mean) | inference B=1, wall ms | inference B=20, wall ms |");
     println!("|---|---|---|---|---|");
-    for (name, channels_last, bf16) in [
-        ("fp32 NCHW", false, false),
-        ("fp32 channels-last", true, false),
-        ("bf16 channels-last", true, true),
-    ] {
+    for (name, channels_last, bf16) in layouts() {
         let cfg = AgentConfig {
             channels_last,
             bf16,

@@ -533,6 +533,11 @@ impl Network {
         self.params.iter().map(|(_, t)| t.numel()).sum()
     }
 
+    /// Encoder alone: `obs` u8 [N, H, W, 3] → [N, encoder_out] (benchmarks and analysis).
+    pub fn encode(&self, obs: &Tensor) -> Tensor {
+        self.encoder.forward(&obs.to_device(self.device), self.kind())
+    }
+
     /// All-zero initial state for `batch` actors.
     pub fn initial_state(&self, batch: i64, device: Device) -> CoreState {
         let s = &self.cfg.sizes;
