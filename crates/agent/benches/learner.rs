@@ -38,10 +38,14 @@ fn batch(cfg: &AgentConfig, learner: &Learner, device: Device) -> Batch {
 /// The layouts to time: all three, or those whose name contains `AGENT_BENCH_LAYOUTS`.
 fn layouts() -> Vec<(&'static str, bool, bool)> {
     let filter = std::env::var("AGENT_BENCH_LAYOUTS").unwrap_or_default();
-    [("fp32 NCHW", false, false), ("fp32 channels-last", true, false), ("bf16 channels-last", true, true)]
-        .into_iter()
-        .filter(|(n, _, _)| n.contains(filter.as_str()))
-        .collect()
+    [
+        ("fp32 NCHW", false, false),
+        ("fp32 channels-last", true, false),
+        ("bf16 channels-last", true, true),
+    ]
+    .into_iter()
+    .filter(|(n, _, _)| n.contains(filter.as_str()))
+    .collect()
 }
 
 /// CPU seconds used by the whole process so far (utime + stime of `/proc/self/stat`, clock
@@ -65,7 +69,11 @@ fn breakdown(device: Device, reps: usize) -> Result<(), agent::AgentError> {
     println!("| layout | encoder fwd | encoder fwd+bwd | unroll fwd | losses+bwd | (wall s / process CPU s, mean of {reps}) |");
     println!("|---|---|---|---|---|---|");
     for (name, channels_last, bf16) in layouts() {
-        let cfg = AgentConfig { channels_last, bf16, ..AgentConfig::default() };
+        let cfg = AgentConfig {
+            channels_last,
+            bf16,
+            ..AgentConfig::default()
+        };
         tch::manual_seed(0);
         let learner = Learner::new(&cfg, device)?;
         let b = batch(&cfg, &learner, device);
@@ -77,19 +85,33 @@ fn breakdown(device: Device, reps: usize) -> Result<(), agent::AgentError> {
             for _ in 0..reps {
                 f();
             }
-            (w0.elapsed().as_secs_f64() / reps as f64, (cpu_seconds() - c0) / reps as f64)
+            (
+                w0.elapsed().as_secs_f64() / reps as f64,
+                (cpu_seconds() - c0) / reps as f64,
+            )
         };
         let enc_fwd = time(&|| {
-            let _ = tch::no_grad(|| net.encode(&obs)).sum(Kind::Float).double_value(&[]);
+            let _ = tch::no_grad(|| net.encode(&obs))
+                .sum(Kind::Float)
+                .double_value(&[]);
         });
         let enc_bwd = time(&|| net.encode(&obs).sum(Kind::Float).backward());
         let unroll = time(&|| {
-            let out = tch::no_grad(|| net.unroll(&b.obs, &b.actions, &b.rewards, &b.dones, &b.initial_state)).unwrap();
+            let out = tch::no_grad(|| {
+                net.unroll(&b.obs, &b.actions, &b.rewards, &b.dones, &b.initial_state)
+            })
+            .unwrap();
             let _ = out.baseline.sum(Kind::Float).double_value(&[]);
         });
         let loss_bwd = time(&|| learner.losses(&b).unwrap().total.backward());
         let f = |(w, c): (f64, f64)| format!("{w:.2} / {c:.2}");
-        println!("| {name} | {} | {} | {} | {} | |", f(enc_fwd), f(enc_bwd), f(unroll), f(loss_bwd));
+        println!(
+            "| {name} | {} | {} | {} | {} | |",
+            f(enc_fwd),
+            f(enc_bwd),
+            f(unroll),
+            f(loss_bwd)
+        );
     }
     Ok(())
 }

@@ -90,9 +90,9 @@ pub struct Batch {
     pub obs: Tensor,
     /// Behaviour policy logits μ [T+1, B, A] (index 0 unused by the losses).
     pub behaviour_logits: Tensor,
-    /// Actions i64 [T+1, B]: actions[i] is the previous action at step i.
+    /// Actions i64 [T+1, B]: `actions[i]` is the previous action at step i.
     pub actions: Tensor,
-    /// Raw rewards [T+1, B]: rewards[i] is the reward of the transition into step i.
+    /// Raw rewards [T+1, B]: `rewards[i]` is the reward of the transition into step i.
     pub rewards: Tensor,
     /// Done flags bool [T+1, B]: step i is the first observation of a new episode.
     pub dones: Tensor,

@@ -385,9 +385,9 @@ pub struct NetOutput {
 pub struct StepOutput {
     /// Policy logits [B, A].
     pub policy_logits: Tensor,
-    /// Baseline [B].
+    /// Baseline `[B]`.
     pub baseline: Tensor,
-    /// Action sampled from softmax(policy_logits) with torch's generator [B] i64.
+    /// Action sampled from softmax(policy_logits) with torch's generator `[B]` i64.
     pub action: Tensor,
     /// Position estimate /100 [B, 3].
     pub position: Option<Tensor>,
@@ -535,7 +535,8 @@ impl Network {
 
     /// Encoder alone: `obs` u8 [N, H, W, 3] → [N, encoder_out] (benchmarks and analysis).
     pub fn encode(&self, obs: &Tensor) -> Tensor {
-        self.encoder.forward(&obs.to_device(self.device), self.kind())
+        self.encoder
+            .forward(&obs.to_device(self.device), self.kind())
     }
 
     /// All-zero initial state for `batch` actors.
@@ -552,8 +553,8 @@ impl Network {
         }
     }
 
-    /// One acting step. `obs` u8 [B, H, W, 3]; `prev_action` i64 [B]; `reward` [B] raw (clipped
-    /// inside); `done` bool [B]: rows of `state` are reset to zero BEFORE the step where true
+    /// One acting step. `obs` u8 [B, H, W, 3]; `prev_action` i64 `[B]`; `reward` `[B]` raw (clipped
+    /// inside); `done` bool `[B]`: rows of `state` are reset to zero BEFORE the step where true
     /// (AGENT_SPEC §3). Wrap in `tch::no_grad` when acting.
     pub fn step(
         &self,

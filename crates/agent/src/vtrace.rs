@@ -64,7 +64,7 @@ pub fn action_log_probs(logits: &Tensor, actions: &Tensor) -> Tensor {
 /// * `discounts`: [T, B], γ_s = γ·(1 − done_s) (an episode end cuts bootstrap and trace)
 /// * `rewards`: [T, B], r_s (already clipped)
 /// * `values`: [T, B], V(x_s)
-/// * `bootstrap_value`: [B], V(x_T)
+/// * `bootstrap_value`: `[B]`, V(x_T)
 #[allow(clippy::too_many_arguments)] // mirrors vtrace.from_logits argument for argument
 pub fn vtrace_from_logits(
     behaviour_logits: &Tensor,
