@@ -131,6 +131,11 @@ pub enum AgentError {
 
 /// Sets torch's intra-op thread count (process-wide); `n = 0` keeps torch's default
 /// (one thread per core). Call once at start-up.
+///
+/// On a machine whose cores are also busy with actors, OpenMP's default spin-waiting makes
+/// more than one thread cost far more CPU than it saves (docs/PERFORMANCE.md "## Agent"): use
+/// 1 thread, or start the process with `OMP_WAIT_POLICY=PASSIVE` in its environment (libgomp
+/// reads it at load time, so it cannot be set from here).
 pub fn set_torch_threads(n: usize) {
     if n > 0 {
         tch::set_num_threads(n as i32);

@@ -691,3 +691,34 @@ fn global_norm_clipping_scales_the_rmsprop_step() {
         assert!(max_abs_diff(&p.detach(), &want) < 1e-15, "{name}");
     }
 }
+
+#[test]
+fn every_auxiliary_combination_builds_and_trains() {
+    one_thread();
+    for bits in 0..16u32 {
+        let aux = AuxSet {
+            pose: bits & 1 != 0,
+            consistency: bits & 2 != 0,
+            map: bits & 4 != 0,
+            reward: bits & 8 != 0,
+        };
+        for weighting in [Weighting::Learned, Weighting::Fixed(AuxLambdas::default())] {
+            let cfg = tiny_cfg(aux, weighting);
+            tch::manual_seed(bits as i64);
+            let mut l = Learner::new(&cfg, Device::Cpu).unwrap();
+            let net = l.network();
+            assert_eq!(
+                net.initial_state(1, Device::Cpu).pose.is_some(),
+                aux.has_pose_module()
+            );
+            let b = batch(&cfg, 3, net);
+            let r = l.update(&b, 0.001).unwrap();
+            let terms = AuxTerm::enabled(&cfg);
+            assert_eq!(r.weights.len(), terms.len(), "{aux:?}");
+            assert_eq!(r.map_loss.is_some(), aux.map);
+            assert_eq!(r.consistency_loss.is_some(), aux.consistency);
+            assert_eq!(r.alpha.is_some(), matches!(weighting, Weighting::Learned));
+            assert!(r.total_loss.is_finite());
+        }
+    }
+}
