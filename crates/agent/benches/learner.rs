@@ -164,6 +164,9 @@ fn main() -> Result<(), agent::AgentError> {
         }
         let cpu_per_update = (cpu_seconds() - cpu0) / updates as f64;
         let net = learner.network();
+        if name == "fp32 NCHW" || layouts().len() == 1 {
+            println!("(network parameters: {})", net.parameter_count());
+        }
         let infer = |batch: i64, iters: usize| -> Result<f64, agent::AgentError> {
             let obs = Tensor::randint(
                 256,
