@@ -139,6 +139,9 @@ fn main() -> Result<(), agent::AgentError> {
         return breakdown(device, updates);
     }
     println!("agent learner bench: device {device:?}, {threads} torch threads, batch {B}×{T1}, {updates} timed updates");
+    let vs = tch::nn::VarStore::new(Device::Cpu);
+    let params = agent::Network::new(&vs.root(), &AgentConfig::default())?.parameter_count();
+    println!("network parameters: {params}");
     println!("| layout | learner step, wall s (median) | learner step, process CPU s (mean) | inference B=1, wall ms | inference B=20, wall ms |");
     println!("|---|---|---|---|---|");
     for (name, channels_last, bf16) in layouts() {
@@ -164,9 +167,6 @@ fn main() -> Result<(), agent::AgentError> {
         }
         let cpu_per_update = (cpu_seconds() - cpu0) / updates as f64;
         let net = learner.network();
-        if name == "fp32 NCHW" || layouts().len() == 1 {
-            println!("(network parameters: {})", net.parameter_count());
-        }
         let infer = |batch: i64, iters: usize| -> Result<f64, agent::AgentError> {
             let obs = Tensor::randint(
                 256,
