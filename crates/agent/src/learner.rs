@@ -400,6 +400,8 @@ impl Learner {
         let impala =
             &policy * cfg.policy_cost + &baseline * cfg.baseline_cost + &entropy * cfg.entropy_cost;
 
+        // Auxiliary terms use steps 0..T−1 (consistency: the pairs (i−1, i), i = 1..T), so each
+        // observation counts once across consecutive unrolls (step T is step 0 of the next).
         let mut aux = Vec::new();
         for term in AuxTerm::enabled(cfg) {
             let missing_head = || AgentError::Shape {
