@@ -4,8 +4,8 @@
 //! results file. Needs `tools/setup.sh` (chromium + `npm ci`); fails, never skips,
 //! without them.
 //!
-//! `PLAY_SCREENSHOT=docs/images/play_screenshot.png cargo test -p impala-lm --test cli_play`
-//! also keeps the screenshot.
+//! `PLAY_SCREENSHOT=docs/images/play_screenshot.png PLAY_WATCH_SCREENSHOT=docs/images/play_watch.png
+//! cargo test -p impala-lm --test cli_play` also keeps the screenshots.
 
 use std::io::{BufRead, BufReader, Read};
 use std::path::{Path, PathBuf};
@@ -79,25 +79,17 @@ fn wait_with_limit(mut child: Child, limit: Duration) -> (bool, String, String) 
     }
 }
 
-#[test]
-fn a_person_plays_in_the_browser_and_the_episode_is_recorded() {
-    let browser_dir = browser_test_dir();
-    require_tools(&browser_dir);
-    let tmp = tempfile::tempdir().unwrap();
-    let task = tmp.path().join("corridor.toml");
-    std::fs::write(&task, CORRIDOR).unwrap();
-    let results = tmp.path().join("human/corridor.jsonl");
+/// Starts `impala-lm play --port 0 ARGS` and returns it with the URL it printed.
+fn start_server(args: &[&std::ffi::OsStr]) -> (Server, String) {
     let mut child = Command::new(env!("CARGO_BIN_EXE_impala-lm"))
-        .args(["play", "--port", "0", "--seed", "7", "--task"])
-        .arg(&task)
-        .arg("--results")
-        .arg(&results)
+        .args(["play", "--port", "0"])
+        .args(args)
         .stdout(Stdio::piped())
         .stderr(Stdio::inherit())
         .spawn()
         .unwrap();
     let stdout = child.stdout.take().unwrap();
-    let _server = Server(child);
+    let server = Server(child);
     let mut line = String::new();
     BufReader::new(stdout).read_line(&mut line).unwrap();
     let url = line
@@ -105,29 +97,53 @@ fn a_person_plays_in_the_browser_and_the_episode_is_recorded() {
         .find(|w| w.starts_with("http://127.0.0.1:"))
         .unwrap_or_else(|| panic!("no URL in the server's first line {line:?}"))
         .to_string();
+    (server, url)
+}
 
-    let screenshot = std::env::var_os("PLAY_SCREENSHOT")
-        .map(PathBuf::from)
-        .unwrap_or_else(|| tmp.path().join("play.png"));
+/// Runs the browser test in `mode` against `url`; returns its JSON report.
+fn browser(mode: &str, url: &str, screenshot: &Path) -> serde_json::Value {
+    let dir = browser_test_dir();
+    require_tools(&dir);
     let node = Command::new("node")
-        .current_dir(&browser_dir)
-        .arg("play.test.mjs")
-        .arg(&url)
-        .arg(&screenshot)
+        .current_dir(&dir)
+        .args(["play.test.mjs", mode, url])
+        .arg(screenshot)
         .stdout(Stdio::piped())
         .stderr(Stdio::piped())
         .spawn()
         .unwrap();
     let (ok, out, err) = wait_with_limit(node, Duration::from_secs(180));
-    assert!(ok, "the browser test failed:\n{out}\n{err}");
+    assert!(ok, "the browser test ({mode}) failed:\n{out}\n{err}");
     let report: serde_json::Value = serde_json::from_str(out.lines().last().unwrap_or("")).unwrap();
-    println!("browser test: {report}");
+    println!("browser test ({mode}): {report}");
+    let png = std::fs::read(screenshot).unwrap();
+    assert!(png.starts_with(b"\x89PNG\r\n\x1a\n") && png.len() > 10_000, "a real screenshot");
+    report
+}
+
+fn screenshot_path(var: &str, tmp: &Path) -> PathBuf {
+    std::env::var_os(var).map(PathBuf::from).unwrap_or_else(|| tmp.join(format!("{var}.png")))
+}
+
+#[test]
+fn a_person_plays_in_the_browser_and_the_episode_is_recorded() {
+    require_tools(&browser_test_dir());
+    let tmp = tempfile::tempdir().unwrap();
+    let task = tmp.path().join("corridor.toml");
+    std::fs::write(&task, CORRIDOR).unwrap();
+    let results = tmp.path().join("human/corridor.jsonl");
+    let (_server, url) = start_server(&[
+        "--seed".as_ref(),
+        "7".as_ref(),
+        "--task".as_ref(),
+        task.as_os_str(),
+        "--results".as_ref(),
+        results.as_os_str(),
+    ]);
+    let report = browser("play", &url, &screenshot_path("PLAY_SCREENSHOT", tmp.path()));
     assert_eq!(report["view"], serde_json::json!([480, 360]));
     assert!(report["server_fps"].as_f64().unwrap() > 0.0);
     assert!(report["frames_in_one_second"].as_u64().unwrap() > 0);
-
-    let png = std::fs::read(&screenshot).unwrap();
-    assert!(png.starts_with(b"\x89PNG\r\n\x1a\n") && png.len() > 10_000, "a real screenshot");
 
     // Exactly the one finished episode (the second socket's episode was abandoned).
     let text = std::fs::read_to_string(&results).unwrap();
@@ -140,4 +156,43 @@ fn a_person_plays_in_the_browser_and_the_episode_is_recorded() {
     assert_eq!(episode.trajectory.len(), 360);
     assert_eq!(episode.targets.iter().filter(|t| t.found).count() as f64, episode.ret);
     assert!(episode.maze.starts_with("***********\n*         *\n*P"), "{}", episode.maze);
+}
+
+#[test]
+fn a_checkpoint_plays_in_the_browser_beside_its_predictions() {
+    require_tools(&browser_test_dir());
+    let tmp = tempfile::tempdir().unwrap();
+    let run = tmp.path().join("run");
+    let tiny = [
+        "--task", "smoke", "--aux", "pose,map,consistency,reward", "--actors", "2", "--actor-groups", "1",
+        "--env-threads", "1", "--learner-threads", "1", "--set", "net.size=tiny", "--set",
+        "hyper.batch_size=2", "--set", "hyper.unroll_length=4", "--frames", "32", "--no-progress",
+    ];
+    let o = Command::new(env!("CARGO_BIN_EXE_impala-lm")).arg("train").args(tiny).arg("--out").arg(&run).output().unwrap();
+    assert!(o.status.success(), "tiny training failed: {}", String::from_utf8_lossy(&o.stderr));
+    let results = tmp.path().join("human.jsonl");
+    let (_server, url) = start_server(&[
+        "--task".as_ref(),
+        "smoke".as_ref(),
+        "--checkpoint".as_ref(),
+        run.as_os_str(),
+        "--results".as_ref(),
+        results.as_os_str(),
+    ]);
+    let report = browser("watch", &url, &screenshot_path("PLAY_WATCH_SCREENSHOT", tmp.path()));
+    assert!(report["watched_frames"].as_u64().unwrap() > 10);
+    assert!(!results.exists(), "watching records no human episode");
+}
+
+#[test]
+fn a_bad_checkpoint_stops_the_server_at_start_up() {
+    let tmp = tempfile::tempdir().unwrap();
+    let o = Command::new(env!("CARGO_BIN_EXE_impala-lm"))
+        .args(["play", "--port", "0", "--checkpoint"])
+        .arg(tmp.path().join("no-such-run"))
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(2), "{err}");
+    assert!(err.contains("no-such-run") && err.contains("--checkpoint"), "{err}");
 }

@@ -1,18 +1,21 @@
 // End-to-end test of the play page in headless Debian chromium, driven by playwright-core
 // (no downloaded browser). Run by crates/impala-lm/tests/cli_play.rs against a running
 // `impala-lm play`:
-//   node play.test.mjs URL SCREENSHOT.png
-// It loads the page, presses keys, checks that the view changes and that the timer and
-// score update, waits for the episode to end and be recorded, checks that a malformed
-// message gets an error reply, and prints one JSON line with what it saw.
+//   node play.test.mjs play URL SCREENSHOT.png
+//     loads the page, presses keys, checks that the view changes and that the timer and
+//     score update, waits for the episode to end and be recorded, checks that a malformed
+//     message gets an error reply;
+//   node play.test.mjs watch URL SCREENSHOT.png   (server started with --checkpoint)
+//     clicks Watch and checks that the agent plays with true and predicted maps shown.
+// Each prints one JSON line with what it saw.
 import { existsSync, mkdtempSync, rmSync } from "node:fs";
 import { tmpdir } from "node:os";
 import { join } from "node:path";
 
 const CHROMIUM = "/usr/bin/chromium";
-const [url, screenshot] = process.argv.slice(2);
-if (!url || !screenshot) {
-  console.error("usage: node play.test.mjs URL SCREENSHOT.png");
+const [mode, url, screenshot] = process.argv.slice(2);
+if (!["play", "watch"].includes(mode) || !url || !screenshot) {
+  console.error("usage: node play.test.mjs play|watch URL SCREENSHOT.png");
   process.exit(2);
 }
 if (!existsSync(CHROMIUM)) {
@@ -48,17 +51,58 @@ try {
   page.on("pageerror", (e) => pageErrors.push(e.message));
   await page.goto(url);
   await page.waitForFunction(() => window.playState?.hello && window.playState.frames >= 1 && window.playState.status);
-  const hello = await page.evaluate(() => window.playState.hello);
-  const pixels = () => page.evaluate(() => {
+  if (mode === "watch") {
+    console.log(JSON.stringify(await watch(page)));
+    check(pageErrors.length === 0, `no page errors: ${pageErrors}`);
+  } else {
+    console.log(JSON.stringify(await play(page, pageErrors)));
+  }
+} finally {
+  await context.close();
+  rmSync(profile, { recursive: true, force: true });
+}
+
+async function pixels(page) {
+  return page.evaluate(() => {
     const c = document.getElementById("view");
     const d = c.getContext("2d").getImageData(0, 0, c.width, c.height).data;
     let h = 0;
     for (let i = 0; i < d.length; i += 7) h = (h * 31 + d[i]) >>> 0;
     return h;
   });
+}
+
+async function watch(page) {
+  check(await page.isEnabled("#watch"), "the Watch button is enabled with --checkpoint");
+  const before = await pixels(page);
+  await page.click("#watch");
+  await page.waitForFunction(() => window.playState.status.mode === "watching" && window.playState.status.predicted);
+  const f0 = await page.evaluate(() => window.playState.frames);
+  await sleep(1500);
+  const s = await page.evaluate(() => ({
+    ...window.playState.status,
+    frames: window.playState.frames,
+    maps: getComputedStyle(document.getElementById("maps")).display,
+    poseTrue: document.getElementById("pose-true").textContent,
+    posePred: document.getElementById("pose-pred").textContent,
+  }));
+  check(s.frames - f0 > 10, `frames stream while watching (${s.frames - f0} in 1.5 s)`);
+  check((await pixels(page)) !== before, "the agent moves the view");
+  check(s.maps === "flex", "the maps are shown");
+  check(s.truth.map.length === s.truth.size ** 2 && s.predicted.map.length === s.truth.size ** 2, "both maps");
+  check(s.poseTrue.startsWith("x ") && s.posePred.startsWith("x ") && s.posePred.includes("yaw"), `poses: ${s.poseTrue} | ${s.posePred}`);
+  await page.screenshot({ path: screenshot });
+  await page.click("#stop");
+  await page.waitForFunction(() => window.playState.status.mode === "idle");
+  check((await page.evaluate(() => window.playState.errors)).length === 0, "no errors shown");
+  return { ok: true, watched_frames: s.frames - f0, server_fps: s.fps, pose_true: s.poseTrue, pose_pred: s.posePred };
+}
+
+async function play(page, pageErrors) {
+  const hello = await page.evaluate(() => window.playState.hello);
   const idle = await page.evaluate(() => ({ ...window.playState.status, time: document.getElementById("time").textContent }));
   check(idle.mode === "idle", `idle before Space, got ${idle.mode}`);
-  const idlePixels = await pixels();
+  const idlePixels = await pixels(page);
 
   // Space starts; W (held) walks forward: the view changes, the timer runs, apples are found.
   await page.keyboard.press("Space");
@@ -74,7 +118,7 @@ try {
   check(walking.frame > 0 && walking.time_left_s < idle.time_left_s, "the timer runs");
   check(walking.time !== idle.time, `the timer on the page updates (${idle.time} → ${walking.time})`);
   check(Number(walking.score) >= 1, `the score on the page updates (${walking.score})`);
-  check((await pixels()) !== idlePixels, "the view changed");
+  check((await pixels(page)) !== idlePixels, "the view changed");
   await page.screenshot({ path: screenshot });
 
   // Latest key wins: hold W, press ← too, the page sends look_left; release ←, back to forward.
@@ -122,15 +166,12 @@ try {
   const errors = await page.evaluate(() => window.playState.errors);
   check(errors.length === 0, `no errors shown on the page: ${errors}`);
 
-  console.log(JSON.stringify({
+  return {
     ok: true,
     view: [hello.width, hello.height],
     frames_in_one_second: f1.frames - f0,
     server_fps: f1.fps,
     walking_score: Number(walking.score),
     episode,
-  }));
-} finally {
-  await context.close();
-  rmSync(profile, { recursive: true, force: true });
+  };
 }
