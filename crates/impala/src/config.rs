@@ -148,10 +148,13 @@ pub struct Threads {
     pub env: usize,
     /// libtorch intra-op threads of the inference loop; default 1 (see docs/PERFORMANCE.md).
     pub inference: usize,
-    /// libtorch intra-op threads of the learner; default 2.
+    /// libtorch intra-op threads of the learner; default 1: the learner runs beside the actors
+    /// on 2 cores, and a second OpenMP thread spin-waits for a busy core (docs/PERFORMANCE.md;
+    /// use 2 with `OMP_WAIT_POLICY=PASSIVE` in the environment).
     pub learner: usize,
-    /// Actor groups: each group owns `actors / groups` worlds and its own inference pass, so one
-    /// group steps while another infers; default 2.
+    /// Actor groups: each group owns `actors / groups` worlds and its own inference loop, so one
+    /// group can step while another infers; default 1 (one forward pass over all actors; the
+    /// run is learner-bound, docs/PERFORMANCE.md).
     pub actor_groups: usize,
     /// Capacity of the trajectory queue, in trajectories; default `2 × batch_size` when 0.
     pub queue_capacity: usize,
@@ -162,8 +165,8 @@ impl Default for Threads {
         Threads {
             env: 2,
             inference: 1,
-            learner: 2,
-            actor_groups: 2,
+            learner: 1,
+            actor_groups: 1,
             queue_capacity: 0,
         }
     }
