@@ -722,3 +722,87 @@ fn every_auxiliary_combination_builds_and_trains() {
         }
     }
 }
+
+#[test]
+fn actor_learner_loop_learns_a_bandit() {
+    // End-to-end sign check: actors act with `step`, trajectories follow the scalable_agent
+    // layout, and V-trace + the policy loss must raise the probability of the rewarded action.
+    one_thread();
+    let cfg = AgentConfig {
+        learning_rate: 0.01,
+        ..tiny_cfg(AuxSet::none(), Weighting::Learned)
+    };
+    tch::manual_seed(12);
+    let mut learner = Learner::new(&cfg, Device::Cpu).unwrap();
+    let (h, w, a_n, t_len, b) = (cfg.obs_height, cfg.obs_width, cfg.num_actions, 4, 8);
+    let good = 2i64;
+    let obs = Tensor::zeros([b, h, w, 3], (Kind::Uint8, Device::Cpu));
+    // Persistent actor state: last agent output, last env output, core state.
+    let mut action = Tensor::zeros([b], (Kind::Int64, Device::Cpu));
+    let mut logits = Tensor::zeros([b, a_n], (Kind::Float, Device::Cpu));
+    let mut reward = Tensor::zeros([b], (Kind::Float, Device::Cpu));
+    let mut done = Tensor::ones([b], (Kind::Bool, Device::Cpu));
+    let mut state = learner.network().initial_state(b, Device::Cpu);
+    let prob_good = |l: &Learner, s: &CoreState| {
+        let z = Tensor::zeros([b], (Kind::Int64, Device::Cpu));
+        let (o, _) = tch::no_grad(|| {
+            l.network().step(
+                &obs,
+                &z,
+                &z.to_kind(Kind::Float),
+                &z.ones_like().to_kind(Kind::Bool),
+                s,
+            )
+        })
+        .unwrap();
+        value(
+            &o.policy_logits
+                .softmax(-1, Kind::Float)
+                .select(1, good)
+                .mean(Kind::Float),
+        )
+    };
+    let p0 = prob_good(&learner, &state);
+    for _ in 0..80 {
+        let initial_state = state.detach();
+        let (mut acts, mut logs, mut rews, mut dns) = (
+            vec![action.copy()],
+            vec![logits.copy()],
+            vec![reward.copy()],
+            vec![done.copy()],
+        );
+        for _ in 0..t_len {
+            let (out, next) = tch::no_grad(|| {
+                learner
+                    .network()
+                    .step(&obs, &action, &reward, &done, &state)
+            })
+            .unwrap();
+            state = next;
+            action = out.action;
+            logits = out.policy_logits;
+            reward = action.eq(good).to_kind(Kind::Float); // env: reward of this action
+            done = Tensor::zeros([b], (Kind::Bool, Device::Cpu));
+            acts.push(action.copy());
+            logs.push(logits.copy());
+            rews.push(reward.copy());
+            dns.push(done.copy());
+        }
+        let batch = Batch {
+            obs: obs.unsqueeze(0).repeat([t_len + 1, 1, 1, 1, 1]),
+            behaviour_logits: Tensor::stack(&logs, 0),
+            actions: Tensor::stack(&acts, 0),
+            rewards: Tensor::stack(&rews, 0),
+            dones: Tensor::stack(&dns, 0),
+            positions: None,
+            yaw_bins: None,
+            local_maps: None,
+            level_ids: None,
+            initial_state,
+        };
+        learner.update(&batch, cfg.learning_rate).unwrap();
+    }
+    let p1 = prob_good(&learner, &state);
+    // Measured: 0.23 → 0.70; with the policy-loss sign flipped it fell to 0.08 (40 updates).
+    assert!(p1 > 0.5 && p1 > p0 + 0.3, "π(good action): {p0} → {p1}");
+}
