@@ -19,7 +19,7 @@ const CHROMIUM: &str = "/usr/bin/chromium";
 const CORRIDOR: &str = r#"
 name = "corridor"
 targets = 4
-episode_seconds = 6
+episode_seconds = 10
 layout = """
 ***********
 *         *
@@ -50,14 +50,20 @@ fn browser_test_dir() -> PathBuf {
 }
 
 fn require_tools(dir: &Path) {
-    assert!(Path::new(CHROMIUM).exists(), "{CHROMIUM} is missing: run tools/setup.sh (it installs Debian's chromium)");
+    assert!(
+        Path::new(CHROMIUM).exists(),
+        "{CHROMIUM} is missing: run tools/setup.sh (it installs Debian's chromium)"
+    );
     assert!(
         dir.join("node_modules/playwright-core").exists(),
         "{}/node_modules is missing: run tools/setup.sh (it runs npm ci there)",
         dir.display()
     );
     let node = Command::new("node").arg("--version").output();
-    assert!(node.is_ok_and(|o| o.status.success()), "node is missing: run tools/setup.sh");
+    assert!(
+        node.is_ok_and(|o| o.status.success()),
+        "node is missing: run tools/setup.sh"
+    );
 }
 
 /// Waits for `child` at most `limit`, killing it after that.
@@ -66,8 +72,18 @@ fn wait_with_limit(mut child: Child, limit: Duration) -> (bool, String, String) 
     loop {
         if let Some(status) = child.try_wait().unwrap() {
             let (mut out, mut err) = (String::new(), String::new());
-            child.stdout.take().unwrap().read_to_string(&mut out).unwrap();
-            child.stderr.take().unwrap().read_to_string(&mut err).unwrap();
+            child
+                .stdout
+                .take()
+                .unwrap()
+                .read_to_string(&mut out)
+                .unwrap();
+            child
+                .stderr
+                .take()
+                .unwrap()
+                .read_to_string(&mut err)
+                .unwrap();
             return (status.success(), out, err);
         }
         if start.elapsed() > limit {
@@ -117,12 +133,17 @@ fn browser(mode: &str, url: &str, screenshot: &Path) -> serde_json::Value {
     let report: serde_json::Value = serde_json::from_str(out.lines().last().unwrap_or("")).unwrap();
     println!("browser test ({mode}): {report}");
     let png = std::fs::read(screenshot).unwrap();
-    assert!(png.starts_with(b"\x89PNG\r\n\x1a\n") && png.len() > 10_000, "a real screenshot");
+    assert!(
+        png.starts_with(b"\x89PNG\r\n\x1a\n") && png.len() > 10_000,
+        "a real screenshot"
+    );
     report
 }
 
 fn screenshot_path(var: &str, tmp: &Path) -> PathBuf {
-    std::env::var_os(var).map(PathBuf::from).unwrap_or_else(|| tmp.join(format!("{var}.png")))
+    std::env::var_os(var)
+        .map(PathBuf::from)
+        .unwrap_or_else(|| tmp.join(format!("{var}.png")))
 }
 
 #[test]
@@ -140,22 +161,36 @@ fn a_person_plays_in_the_browser_and_the_episode_is_recorded() {
         "--results".as_ref(),
         results.as_os_str(),
     ]);
-    let report = browser("play", &url, &screenshot_path("PLAY_SCREENSHOT", tmp.path()));
+    let report = browser(
+        "play",
+        &url,
+        &screenshot_path("PLAY_SCREENSHOT", tmp.path()),
+    );
     assert_eq!(report["view"], serde_json::json!([480, 360]));
     assert!(report["server_fps"].as_f64().unwrap() > 0.0);
-    assert!(report["frames_in_one_second"].as_u64().unwrap() > 0);
+    assert!(report["page_fps"].as_f64().unwrap() > 0.0);
 
     // Exactly the one finished episode (the second socket's episode was abandoned).
     let text = std::fs::read_to_string(&results).unwrap();
     let lines: Vec<&str> = text.lines().collect();
     assert_eq!(lines.len(), 1, "{text}");
     let episode: report::HumanEpisode = serde_json::from_str(lines[0]).unwrap();
-    assert_eq!((episode.task.as_str(), episode.seed, episode.frames), ("corridor", 7, 360));
+    assert_eq!(
+        (episode.task.as_str(), episode.seed, episode.frames),
+        ("corridor", 7, 600)
+    );
     assert_eq!(episode.ret, report["episode"]["return"].as_f64().unwrap());
     assert!(episode.ret >= 1.0, "walking the corridor finds apples");
-    assert_eq!(episode.trajectory.len(), 360);
-    assert_eq!(episode.targets.iter().filter(|t| t.found).count() as f64, episode.ret);
-    assert!(episode.maze.starts_with("***********\n*         *\n*P"), "{}", episode.maze);
+    assert_eq!(episode.trajectory.len(), 600);
+    assert_eq!(
+        episode.targets.iter().filter(|t| t.found).count() as f64,
+        episode.ret
+    );
+    assert!(
+        episode.maze.starts_with("***********\n*         *\n*P"),
+        "{}",
+        episode.maze
+    );
 }
 
 #[test]
@@ -164,12 +199,40 @@ fn a_checkpoint_plays_in_the_browser_beside_its_predictions() {
     let tmp = tempfile::tempdir().unwrap();
     let run = tmp.path().join("run");
     let tiny = [
-        "--task", "smoke", "--aux", "pose,map,consistency,reward", "--actors", "2", "--actor-groups", "1",
-        "--env-threads", "1", "--learner-threads", "1", "--set", "net.size=tiny", "--set",
-        "hyper.batch_size=2", "--set", "hyper.unroll_length=4", "--frames", "32", "--no-progress",
+        "--task",
+        "smoke",
+        "--aux",
+        "pose,map,consistency,reward",
+        "--actors",
+        "2",
+        "--actor-groups",
+        "1",
+        "--env-threads",
+        "1",
+        "--learner-threads",
+        "1",
+        "--set",
+        "net.size=tiny",
+        "--set",
+        "hyper.batch_size=2",
+        "--set",
+        "hyper.unroll_length=4",
+        "--frames",
+        "32",
+        "--no-progress",
     ];
-    let o = Command::new(env!("CARGO_BIN_EXE_impala-lm")).arg("train").args(tiny).arg("--out").arg(&run).output().unwrap();
-    assert!(o.status.success(), "tiny training failed: {}", String::from_utf8_lossy(&o.stderr));
+    let o = Command::new(env!("CARGO_BIN_EXE_impala-lm"))
+        .arg("train")
+        .args(tiny)
+        .arg("--out")
+        .arg(&run)
+        .output()
+        .unwrap();
+    assert!(
+        o.status.success(),
+        "tiny training failed: {}",
+        String::from_utf8_lossy(&o.stderr)
+    );
     let results = tmp.path().join("human.jsonl");
     let (_server, url) = start_server(&[
         "--task".as_ref(),
@@ -179,8 +242,12 @@ fn a_checkpoint_plays_in_the_browser_beside_its_predictions() {
         "--results".as_ref(),
         results.as_os_str(),
     ]);
-    let report = browser("watch", &url, &screenshot_path("PLAY_WATCH_SCREENSHOT", tmp.path()));
-    assert!(report["watched_frames"].as_u64().unwrap() > 10);
+    let report = browser(
+        "watch",
+        &url,
+        &screenshot_path("PLAY_WATCH_SCREENSHOT", tmp.path()),
+    );
+    assert!(report["page_fps"].as_f64().unwrap() > 10.0);
     assert!(!results.exists(), "watching records no human episode");
 }
 
@@ -194,5 +261,8 @@ fn a_bad_checkpoint_stops_the_server_at_start_up() {
         .unwrap();
     let err = String::from_utf8_lossy(&o.stderr);
     assert_eq!(o.status.code(), Some(2), "{err}");
-    assert!(err.contains("no-such-run") && err.contains("--checkpoint"), "{err}");
+    assert!(
+        err.contains("no-such-run") && err.contains("--checkpoint"),
+        "{err}"
+    );
 }

@@ -8,7 +8,10 @@ use std::time::Instant;
 use play::{ClientMessage, KeyAction, PlayConfig, ServerMessage, Session, Shared};
 
 fn main() {
-    let args: Vec<String> = std::env::args().skip(1).filter(|a| !a.starts_with("--")).collect();
+    let args: Vec<String> = std::env::args()
+        .skip(1)
+        .filter(|a| !a.starts_with("--"))
+        .collect();
     let task = args.first().map_or("test1", String::as_str);
     let size = args.get(1).map_or("480x360", String::as_str);
     let seconds: f64 = args.get(2).and_then(|s| s.parse().ok()).unwrap_or(3.0);
@@ -20,13 +23,18 @@ fn main() {
     config.results = dir.join("human.jsonl");
     let shared = Shared::new(config, None).expect("valid config");
     let mut session = Session::new(shared).expect("session");
-    let keys = [KeyAction::Forward, KeyAction::LookLeft, KeyAction::Forward, KeyAction::StrafeRight];
+    let keys = [
+        KeyAction::Forward,
+        KeyAction::LookLeft,
+        KeyAction::Forward,
+        KeyAction::StrafeRight,
+    ];
     session.handle(ClientMessage::Start).unwrap();
     let start = Instant::now();
     let mut frames = 0u64;
     let mut bytes = 0usize;
     while start.elapsed().as_secs_f64() < seconds {
-        if frames % 30 == 0 {
+        if frames.is_multiple_of(30) {
             let action = Some(keys[(frames / 30) as usize % keys.len()]);
             session.handle(ClientMessage::Action { action }).unwrap();
         }

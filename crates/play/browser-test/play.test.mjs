@@ -33,7 +33,6 @@ try {
 function check(ok, what) {
   if (!ok) throw new Error(`check failed: ${what}`);
 }
-const sleep = (ms) => new Promise((r) => setTimeout(r, ms));
 
 const profile = mkdtempSync(join(tmpdir(), "play-chromium-"));
 const context = await chromium.launchPersistentContext(profile, {
@@ -72,21 +71,30 @@ async function pixels(page) {
   });
 }
 
+/** Frames the page drew per second over ~1 s of page time, and the server's own meter. */
+function framesPerSecond(page) {
+  return page.evaluate(() => new Promise((resolve) => {
+    const f0 = window.playState.frames, t0 = performance.now();
+    setTimeout(() => {
+      const seconds = (performance.now() - t0) / 1000;
+      resolve({ page_fps: (window.playState.frames - f0) / seconds, server_fps: window.playState.runningFps });
+    }, 1000);
+  }));
+}
+
 async function watch(page) {
   check(await page.isEnabled("#watch"), "the Watch button is enabled with --checkpoint");
   const before = await pixels(page);
   await page.click("#watch");
   await page.waitForFunction(() => window.playState.status.mode === "watching" && window.playState.status.predicted);
-  const f0 = await page.evaluate(() => window.playState.frames);
-  await sleep(1500);
+  const rate = await framesPerSecond(page);
   const s = await page.evaluate(() => ({
     ...window.playState.status,
-    frames: window.playState.frames,
     maps: getComputedStyle(document.getElementById("maps")).display,
     poseTrue: document.getElementById("pose-true").textContent,
     posePred: document.getElementById("pose-pred").textContent,
   }));
-  check(s.frames - f0 > 10, `frames stream while watching (${s.frames - f0} in 1.5 s)`);
+  check(rate.page_fps > 10, `frames stream while watching (${rate.page_fps}/s)`);
   check((await pixels(page)) !== before, "the agent moves the view");
   check(s.maps === "flex", "the maps are shown");
   check(s.truth.map.length === s.truth.size ** 2 && s.predicted.map.length === s.truth.size ** 2, "both maps");
@@ -95,7 +103,7 @@ async function watch(page) {
   await page.click("#stop");
   await page.waitForFunction(() => window.playState.status.mode === "idle");
   check((await page.evaluate(() => window.playState.errors)).length === 0, "no errors shown");
-  return { ok: true, watched_frames: s.frames - f0, server_fps: s.fps, pose_true: s.poseTrue, pose_pred: s.posePred };
+  return { ok: true, page_fps: rate.page_fps, server_fps: rate.server_fps, pose_true: s.poseTrue, pose_pred: s.posePred };
 }
 
 async function play(page, pageErrors) {
@@ -127,10 +135,8 @@ async function play(page, pageErrors) {
   await page.keyboard.up("ArrowLeft");
   check((await page.evaluate(() => document.getElementById("action").textContent)) === "forward", "W again after ←");
 
-  // Measure the sustained frame rate over one second of play.
-  const f0 = await page.evaluate(() => window.playState.frames);
-  await sleep(1000);
-  const f1 = await page.evaluate(() => ({ frames: window.playState.frames, fps: window.playState.status.fps }));
+  // Measure the frame rate the page receives over one second of its own clock.
+  const rate = await framesPerSecond(page);
   await page.keyboard.up("KeyW");
 
   // The episode ends by itself and is recorded.
@@ -169,8 +175,8 @@ async function play(page, pageErrors) {
   return {
     ok: true,
     view: [hello.width, hello.height],
-    frames_in_one_second: f1.frames - f0,
-    server_fps: f1.fps,
+    page_fps: rate.page_fps,
+    server_fps: rate.server_fps,
     walking_score: Number(walking.score),
     episode,
   };

@@ -26,9 +26,14 @@ pub fn resolve_checkpoint(path: &Path) -> Result<PathBuf, PlayError> {
     if path.is_file() {
         return Ok(path.to_path_buf());
     }
-    let missing = |fix: &str| PlayError::Checkpoint { path: path.to_path_buf(), fix: fix.into() };
+    let missing = |fix: &str| PlayError::Checkpoint {
+        path: path.to_path_buf(),
+        fix: fix.into(),
+    };
     if !path.exists() {
-        return Err(missing("no such file or directory; pass a checkpoint file or a run directory"));
+        return Err(missing(
+            "no such file or directory; pass a checkpoint file or a run directory",
+        ));
     }
     for dir in [path.join("checkpoints"), path.to_path_buf()] {
         let list = CheckpointDir::new(&dir, 1).list().map_err(pilot_err)?;
@@ -36,7 +41,9 @@ pub fn resolve_checkpoint(path: &Path) -> Result<PathBuf, PlayError> {
             return Ok(newest.clone());
         }
     }
-    Err(missing("this directory holds no ckpt-*.safetensors (in it or in its checkpoints/)"))
+    Err(missing(
+        "this directory holds no ckpt-*.safetensors (in it or in its checkpoints/)",
+    ))
 }
 
 /// A restored network playing one world (module header).
@@ -55,7 +62,10 @@ impl CheckpointPilot {
     /// Restores the network of the checkpoint file `path` (see [`resolve_checkpoint`]),
     /// built for `task`'s observation and local-map sizes, on the CPU.
     pub fn load(path: &Path, task: &TaskConfig) -> Result<CheckpointPilot, PlayError> {
-        let bad = |e: &dyn std::fmt::Display| PlayError::Checkpoint { path: path.to_path_buf(), fix: e.to_string() };
+        let bad = |e: &dyn std::fmt::Display| PlayError::Checkpoint {
+            path: path.to_path_buf(),
+            fix: e.to_string(),
+        };
         let ckpt = CheckpointDir::load(path).map_err(|e| bad(&e))?;
         let config = ExperimentConfig::from_toml(&ckpt.meta.config)
             .map_err(|e| bad(&format!("the run configuration inside does not parse: {e}")))?;
@@ -63,10 +73,21 @@ impl CheckpointPilot {
         let cfg = impala::batch::agent_config(&config, obs.height, obs.width, task.local_map.size);
         let mut vs = nn::VarStore::new(Device::Cpu);
         let net = Network::new(&vs.root(), &cfg).map_err(|e| bad(&e))?;
-        agent::load_network(&mut vs, path)
-            .map_err(|e| bad(&format!("{e}; was it trained on a task with {}×{} views?", obs.width, obs.height)))?;
+        agent::load_network(&mut vs, path).map_err(|e| {
+            bad(&format!(
+                "{e}; was it trained on a task with {}×{} views?",
+                obs.width, obs.height
+            ))
+        })?;
         let state = net.initial_state(1, Device::Cpu);
-        Ok(CheckpointPilot { net, _vs: vs, state, first: true, height: obs.height as i64, width: obs.width as i64 })
+        Ok(CheckpointPilot {
+            net,
+            _vs: vs,
+            state,
+            first: true,
+            height: obs.height as i64,
+            width: obs.width as i64,
+        })
     }
 
     /// A factory for the server: resolves and loads `path` once now (so a bad checkpoint
@@ -78,7 +99,9 @@ impl CheckpointPilot {
         let file = resolve_checkpoint(path)?;
         CheckpointPilot::load(&file, task)?;
         let task = task.clone();
-        Ok(Arc::new(move || Ok(Box::new(CheckpointPilot::load(&file, &task)?) as Box<dyn Pilot>)))
+        Ok(Arc::new(move || {
+            Ok(Box::new(CheckpointPilot::load(&file, &task)?) as Box<dyn Pilot>)
+        }))
     }
 }
 
@@ -104,29 +127,36 @@ impl Pilot for CheckpointPilot {
     ) -> Result<Action, PlayError> {
         let expected = (self.height * self.width * 3) as usize;
         if observation.len() != expected {
-            return Err(pilot_err(format!("observation of {} bytes, the network expects {expected}", observation.len())));
+            return Err(pilot_err(format!(
+                "observation of {} bytes, the network expects {expected}",
+                observation.len()
+            )));
         }
         let obs = Tensor::from_slice(observation).view([1, self.height, self.width, 3]); // [1, H, W, 3] u8
         let prev = Tensor::from_slice(&[last_action.map_or(0, |a| a.index() as i64)]); // [1] i64
         let reward = Tensor::from_slice(&[last_reward]); // [1] f32, clipped inside
         let done = Tensor::from_slice(&[self.first]); // [1] bool
-        let (out, next) =
-            tch::no_grad(|| self.net.step(&obs, &prev, &reward, &done, &self.state)).map_err(pilot_err)?;
+        let (out, next) = tch::no_grad(|| self.net.step(&obs, &prev, &reward, &done, &self.state))
+            .map_err(pilot_err)?;
         self.state = next;
         self.first = false;
         // Thesis §4-2-1: the position head predicts p / 100 [1, 3].
         p.position = match &out.position {
             Some(pos) => {
-                let v = Vec::<f32>::try_from(pos.to_kind(Kind::Float).view([-1])).map_err(pilot_err)?;
-                Some(((v[0] as f64 * POSITION_SCALE) as f32, (v[1] as f64 * POSITION_SCALE) as f32))
+                let v =
+                    Vec::<f32>::try_from(pos.to_kind(Kind::Float).view([-1])).map_err(pilot_err)?;
+                Some((
+                    (v[0] as f64 * POSITION_SCALE) as f32,
+                    (v[1] as f64 * POSITION_SCALE) as f32,
+                ))
             }
             None => None,
         };
         // Yaw-bin logits [1, 12] → the most probable bin's centre.
-        p.yaw_deg = match &out.yaw_logits {
-            Some(logits) => Some(yaw_bin_centre(logits.argmax(-1, false).int64_value(&[0]))),
-            None => None,
-        };
+        p.yaw_deg = out
+            .yaw_logits
+            .as_ref()
+            .map(|logits| yaw_bin_centre(logits.argmax(-1, false).int64_value(&[0])));
         // Local-map probabilities [1, S²] (sigmoid), row-major like lab::local_map.
         p.map.clear();
         if let Some(map) = &out.local_map {
@@ -145,20 +175,32 @@ mod tests {
     fn yaw_bin_centres_invert_the_lab_binning() {
         for bin in 0..12 {
             let centre = yaw_bin_centre(bin);
-            assert_eq!(lab::world::yaw_bin(centre) as i64, bin, "bin {bin} centre {centre}");
+            assert_eq!(
+                lab::world::yaw_bin(centre) as i64,
+                bin,
+                "bin {bin} centre {centre}"
+            );
         }
     }
 
     #[test]
     fn missing_checkpoints_are_named() {
         let dir = tempfile::tempdir().unwrap();
-        let err = resolve_checkpoint(&dir.path().join("nope")).unwrap_err().to_string();
-        assert!(err.contains("nope") && err.contains("no such file"), "{err}");
+        let err = resolve_checkpoint(&dir.path().join("nope"))
+            .unwrap_err()
+            .to_string();
+        assert!(
+            err.contains("nope") && err.contains("no such file"),
+            "{err}"
+        );
         let err = resolve_checkpoint(dir.path()).unwrap_err().to_string();
         assert!(err.contains("no ckpt-"), "{err}");
         let file = dir.path().join("junk.safetensors");
         std::fs::write(&file, b"not a checkpoint").unwrap();
-        let err = CheckpointPilot::load(&file, &TaskConfig::named("smoke").unwrap()).err().unwrap().to_string();
+        let err = CheckpointPilot::load(&file, &TaskConfig::named("smoke").unwrap())
+            .err()
+            .unwrap()
+            .to_string();
         assert!(err.contains("junk.safetensors"), "{err}");
     }
 }

@@ -98,12 +98,13 @@ impl HumanGame {
     fn snapshot_level(&mut self) {
         let level = self.level;
         self.level_targets.clear();
-        self.level_targets.extend(self.world.apples().iter().map(|a| Target {
-            x: a.x as f64,
-            y: a.y as f64,
-            level,
-            found: a.found,
-        }));
+        self.level_targets
+            .extend(self.world.apples().iter().map(|a| Target {
+                x: a.x as f64,
+                y: a.y as f64,
+                level,
+                found: a.found,
+            }));
     }
 
     /// Plays one engine frame with the key `held` now.
@@ -115,17 +116,29 @@ impl HumanGame {
             self.level = pre.level;
         }
         self.snapshot_level();
-        self.trajectory.push(Waypoint(pre.x as f64, pre.y as f64, pre.level));
+        self.trajectory
+            .push(Waypoint(pre.x as f64, pre.y as f64, pre.level));
         let last = pre.frames_left == 1;
         // A level cleared in the previous frame restarts inside this one: nothing to pick up.
-        let predicted = if last && pre.targets_left > 0 { self.pickups_of_last_frame(action) } else { 0 };
+        let predicted = if last && pre.targets_left > 0 {
+            self.pickups_of_last_frame(action)
+        } else {
+            0
+        };
         let outcome = self.world.frame(action);
         let show = !self.balance_pending;
         let Some(summary) = outcome.episode else {
-            return HumanFrame { show, finished: None };
+            return HumanFrame {
+                show,
+                finished: None,
+            };
         };
         if predicted as f32 != outcome.reward {
-            tracing::warn!(predicted, reward = outcome.reward, "last-frame pickups disagree with the world's reward");
+            tracing::warn!(
+                predicted,
+                reward = outcome.reward,
+                "last-frame pickups disagree with the world's reward"
+            );
         }
         self.targets.append(&mut self.level_targets);
         let episode = HumanEpisode {
@@ -138,7 +151,10 @@ impl HumanGame {
             targets: std::mem::take(&mut self.targets),
             maze: std::mem::take(&mut self.maze),
         };
-        HumanFrame { show, finished: Some(episode) }
+        HumanFrame {
+            show,
+            finished: Some(episode),
+        }
     }
 
     /// Replays the frame's move on a copy of the player and marks the apples it touches
@@ -190,7 +206,11 @@ mod tests {
 
     /// Plays a whole episode with `policy`, returning the record and the world's summary
     /// as seen by a second world stepped with the same actions.
-    fn play(seconds: u32, seed: u64, policy: impl Fn(&World, u32) -> Option<Action>) -> (HumanEpisode, lab::EpisodeSummary, u32) {
+    fn play(
+        seconds: u32,
+        seed: u64,
+        policy: impl Fn(&World, u32) -> Option<Action>,
+    ) -> (HumanEpisode, lab::EpisodeSummary, u32) {
         let task = task(seconds);
         let mut game = HumanGame::new(&task, seed).unwrap();
         let mut twin = World::new(&task, seed).unwrap();
@@ -199,14 +219,22 @@ mod tests {
             let held = policy(game.world(), frame);
             let balance = game.balance_pending;
             let out = game.frame(held);
-            let action = if balance { Action::LookRight } else { held.unwrap_or(Action::LookLeft) };
+            let action = if balance {
+                Action::LookRight
+            } else {
+                held.unwrap_or(Action::LookLeft)
+            };
             let twin_out = twin.frame(action);
             shown += out.show as u32;
             if let Some(ep) = out.finished {
                 assert_eq!(frame + 1, task.episode_frames());
                 return (ep, twin_out.episode.unwrap(), shown);
             }
-            assert_eq!(game.world().ground_truth(), twin.ground_truth(), "frame {frame}");
+            assert_eq!(
+                game.world().ground_truth(),
+                twin.ground_truth(),
+                "frame {frame}"
+            );
         }
         panic!("the episode did not end");
     }
@@ -219,7 +247,11 @@ mod tests {
         assert_eq!(ep.seed, 11);
         assert_eq!(ep.frames, 1200);
         assert_eq!(ep.ret, summary.episode_return as f64);
-        assert!(ep.ret >= 4.0, "the seeker should clear levels, got {}", ep.ret);
+        assert!(
+            ep.ret >= 4.0,
+            "the seeker should clear levels, got {}",
+            ep.ret
+        );
         assert_eq!(ep.trajectory.len(), 1200);
         assert_eq!(shown, 1200, "a held key shows every frame");
         // Every apple of every level is listed, and the found ones add up to the return.
@@ -227,14 +259,26 @@ mod tests {
         assert_eq!(ep.levels, ep.trajectory.last().unwrap().2 + 1);
         assert!(ep.levels == summary.levels_cleared || ep.levels == summary.levels_cleared + 1);
         for level in 0..ep.levels {
-            assert_eq!(ep.targets.iter().filter(|t| t.level == level).count(), 2, "level {level}");
+            assert_eq!(
+                ep.targets.iter().filter(|t| t.level == level).count(),
+                2,
+                "level {level}"
+            );
         }
         // The trajectory starts at a spawn cell centre of the recorded first maze.
         let rows: Vec<&str> = ep.maze.lines().collect();
         let Waypoint(x, y, level) = ep.trajectory[0];
         assert_eq!(level, 0);
-        let (col, row) = (((x - 50.0) / 100.0) as usize, rows.len() - 1 - ((y - 50.0) / 100.0) as usize);
-        assert_eq!(rows[row].as_bytes()[col], b'P', "spawn at ({x}, {y}) in\n{}", ep.maze);
+        let (col, row) = (
+            ((x - 50.0) / 100.0) as usize,
+            rows.len() - 1 - ((y - 50.0) / 100.0) as usize,
+        );
+        assert_eq!(
+            rows[row].as_bytes()[col],
+            b'P',
+            "spawn at ({x}, {y}) in\n{}",
+            ep.maze
+        );
         // Levels are non-decreasing along the path.
         assert!(ep.trajectory.windows(2).all(|w| w[0].2 <= w[1].2));
     }
@@ -260,12 +304,19 @@ mod tests {
                     let seconds = (frame + 1) / 60;
                     let (ep, summary, _) = play(seconds, seed, |w, _| Some(seek(w)));
                     assert_eq!(ep.ret, summary.episode_return as f64);
-                    assert_eq!(ep.targets.iter().filter(|t| t.found).count() as f64, ep.ret, "seed {seed}, {seconds} s");
+                    assert_eq!(
+                        ep.targets.iter().filter(|t| t.found).count() as f64,
+                        ep.ret,
+                        "seed {seed}, {seconds} s"
+                    );
                     checked += 1;
                 }
             }
         }
-        assert!(checked > 0, "no seed had a pickup on a whole second; widen the search");
+        assert!(
+            checked > 0,
+            "no seed had a pickup on a whole second; widen the search"
+        );
     }
 
     #[test]
@@ -275,15 +326,24 @@ mod tests {
         // Standing still: the whole path is within a few units of the spawn (the drop from
         // spawn height moves nothing sideways).
         let Waypoint(x0, y0, _) = ep.trajectory[0];
-        assert!(ep.trajectory.iter().all(|w| (w.0 - x0).abs() < 1e-3 && (w.1 - y0).abs() < 1e-3));
+        assert!(ep
+            .trajectory
+            .iter()
+            .all(|w| (w.0 - x0).abs() < 1e-3 && (w.1 - y0).abs() < 1e-3));
         // A key pressed during the pair waits one frame; a release starts a new pair.
         let task = task(2);
         let mut game = HumanGame::new(&task, 3).unwrap();
         assert!(!game.frame(None).show);
         let yaw0 = game.world().ground_truth().yaw_deg;
         assert!(game.frame(Some(Action::Forward)).show);
-        assert!(game.world().ground_truth().yaw_deg.abs() < 0.01, "look-right balanced, yaw {yaw0}");
+        assert!(
+            game.world().ground_truth().yaw_deg.abs() < 0.01,
+            "look-right balanced, yaw {yaw0}"
+        );
         assert!(game.frame(Some(Action::Forward)).show);
-        assert!(game.world().ground_truth().velocity[0] > 0.0, "forward now walks east");
+        assert!(
+            game.world().ground_truth().velocity[0] > 0.0,
+            "forward now walks east"
+        );
     }
 }

@@ -94,15 +94,22 @@ impl ClientMessage {
     pub fn parse(text: &str) -> Result<ClientMessage, PlayError> {
         if text.len() > MAX_CLIENT_MESSAGE {
             return Err(PlayError::BadMessage {
-                reason: format!("{} bytes is longer than the {MAX_CLIENT_MESSAGE} allowed", text.len()),
+                reason: format!(
+                    "{} bytes is longer than the {MAX_CLIENT_MESSAGE} allowed",
+                    text.len()
+                ),
             });
         }
         let bad = |reason: String| PlayError::BadMessage { reason };
         let raw: Raw = serde_json::from_str(text).map_err(|err| bad(err.to_string()))?;
         match (raw.kind, raw.action) {
             (Kind::Action, Some(action)) => Ok(ClientMessage::Action { action }),
-            (Kind::Action, None) => Err(bad("an action message needs an \"action\" key (an action name or null)".into())),
-            (_, Some(_)) => Err(bad("only {\"type\":\"action\"} messages have an \"action\" key".into())),
+            (Kind::Action, None) => Err(bad(
+                "an action message needs an \"action\" key (an action name or null)".into(),
+            )),
+            (_, Some(_)) => Err(bad(
+                "only {\"type\":\"action\"} messages have an \"action\" key".into(),
+            )),
             (Kind::Start, None) => Ok(ClientMessage::Start),
             (Kind::Stop, None) => Ok(ClientMessage::Stop),
             (Kind::Watch, None) => Ok(ClientMessage::Watch),
@@ -210,7 +217,8 @@ impl ServerMessage {
     /// The JSON text of this message.
     pub fn to_json(&self) -> String {
         // Plain structs of numbers and strings: serialization cannot fail.
-        serde_json::to_string(self).unwrap_or_else(|err| format!("{{\"type\":\"error\",\"message\":\"{err}\"}}"))
+        serde_json::to_string(self)
+            .unwrap_or_else(|err| format!("{{\"type\":\"error\",\"message\":\"{err}\"}}"))
     }
 }
 
@@ -220,21 +228,40 @@ mod tests {
 
     #[test]
     fn parses_every_message() {
-        assert_eq!(ClientMessage::parse(r#"{"type":"start"}"#).unwrap(), ClientMessage::Start);
-        assert_eq!(ClientMessage::parse(r#"{"type":"stop"}"#).unwrap(), ClientMessage::Stop);
-        assert_eq!(ClientMessage::parse(r#"{"type":"watch"}"#).unwrap(), ClientMessage::Watch);
+        assert_eq!(
+            ClientMessage::parse(r#"{"type":"start"}"#).unwrap(),
+            ClientMessage::Start
+        );
+        assert_eq!(
+            ClientMessage::parse(r#"{"type":"stop"}"#).unwrap(),
+            ClientMessage::Stop
+        );
+        assert_eq!(
+            ClientMessage::parse(r#"{"type":"watch"}"#).unwrap(),
+            ClientMessage::Watch
+        );
         assert_eq!(
             ClientMessage::parse(r#"{"type":"action","action":"strafe_left"}"#).unwrap(),
-            ClientMessage::Action { action: Some(KeyAction::StrafeLeft) }
+            ClientMessage::Action {
+                action: Some(KeyAction::StrafeLeft)
+            }
         );
         assert_eq!(
             ClientMessage::parse(r#"{"type":"action","action":null}"#).unwrap(),
             ClientMessage::Action { action: None }
         );
-        let names = ["forward", "backward", "strafe_left", "strafe_right", "look_left", "look_right"];
+        let names = [
+            "forward",
+            "backward",
+            "strafe_left",
+            "strafe_right",
+            "look_left",
+            "look_right",
+        ];
         for (name, action) in names.iter().zip(Action::ALL) {
             let text = format!(r#"{{"type":"action","action":"{name}"}}"#);
-            let Ok(ClientMessage::Action { action: Some(key) }) = ClientMessage::parse(&text) else {
+            let Ok(ClientMessage::Action { action: Some(key) }) = ClientMessage::parse(&text)
+            else {
                 panic!("{text} did not parse");
             };
             assert_eq!(Action::from(key), action);
@@ -259,7 +286,9 @@ mod tests {
         assert!(reason(r#"{"type":"start","path":"/etc/passwd"}"#).contains("path"));
         assert!(reason(r#"{"type":"action"}"#).contains("needs"));
         assert!(reason(r#"{"type":"stop","action":"forward"}"#).contains("only"));
-        assert!(reason(&format!(r#"{{"type":"start","x":"{}"}}"#, "a".repeat(2000))).contains("longer"));
+        assert!(
+            reason(&format!(r#"{{"type":"start","x":"{}"}}"#, "a".repeat(2000))).contains("longer")
+        );
         // The full message names the fix.
         let err = ClientMessage::parse("[]").unwrap_err().to_string();
         assert!(err.starts_with("malformed message from the page"), "{err}");
@@ -296,7 +325,13 @@ mod tests {
         assert_eq!(v["mode"], "playing");
         assert_eq!(v["score"], 2.0);
         assert!(v.get("truth").is_none());
-        let ep = ServerMessage::Episode { seed: 7, ret: 3.0, levels: 1, frames: 5400, recorded: true };
+        let ep = ServerMessage::Episode {
+            seed: 7,
+            ret: 3.0,
+            levels: 1,
+            frames: 5400,
+            recorded: true,
+        };
         let v: serde_json::Value = serde_json::from_str(&ep.to_json()).unwrap();
         assert_eq!(v["return"], 3.0);
     }

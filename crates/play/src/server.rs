@@ -31,14 +31,27 @@ const FPS: u32 = lab::task::FRAMES_PER_SECOND;
 pub fn router(shared: Arc<Shared>) -> Router {
     Router::new()
         .route("/", get(|| async { Html(INDEX_HTML) }))
-        .route("/play.js", get(|| async { ([(header::CONTENT_TYPE, "text/javascript; charset=utf-8")], PLAY_JS) }))
+        .route(
+            "/play.js",
+            get(|| async {
+                (
+                    [(header::CONTENT_TYPE, "text/javascript; charset=utf-8")],
+                    PLAY_JS,
+                )
+            }),
+        )
         .route("/ws", get(socket))
         .with_state(shared)
 }
 
 /// Binds `addr` (report the actual address with the returned listener's `local_addr`).
 pub async fn bind(addr: SocketAddr) -> Result<TcpListener, PlayError> {
-    TcpListener::bind(addr).await.map_err(|source| PlayError::Bind { addr: addr.to_string(), source })
+    TcpListener::bind(addr)
+        .await
+        .map_err(|source| PlayError::Bind {
+            addr: addr.to_string(),
+            source,
+        })
 }
 
 /// Serves until `shutdown` resolves.
@@ -47,7 +60,10 @@ pub async fn serve(
     shared: Arc<Shared>,
     shutdown: impl std::future::Future<Output = ()> + Send + 'static,
 ) -> Result<(), PlayError> {
-    axum::serve(listener, router(shared)).with_graceful_shutdown(shutdown).await.map_err(PlayError::Serve)
+    axum::serve(listener, router(shared))
+        .with_graceful_shutdown(shutdown)
+        .await
+        .map_err(PlayError::Serve)
 }
 
 /// Runs the server on its own runtime until Ctrl-C; `ready` gets the bound address
@@ -57,7 +73,10 @@ pub fn run_until_ctrl_c(
     shared: Arc<Shared>,
     ready: impl FnOnce(SocketAddr),
 ) -> Result<(), PlayError> {
-    let runtime = tokio::runtime::Builder::new_multi_thread().enable_all().build().map_err(PlayError::Serve)?;
+    let runtime = tokio::runtime::Builder::new_multi_thread()
+        .enable_all()
+        .build()
+        .map_err(PlayError::Serve)?;
     runtime.block_on(async {
         let listener = bind(addr).await?;
         ready(listener.local_addr().map_err(PlayError::Serve)?);
@@ -72,7 +91,9 @@ pub fn run_until_ctrl_c(
 }
 
 async fn socket(ws: WebSocketUpgrade, State(shared): State<Arc<Shared>>) -> Response {
-    ws.max_message_size(MAX_CLIENT_MESSAGE * 4).on_upgrade(move |socket| run(socket, shared)).into_response()
+    ws.max_message_size(MAX_CLIENT_MESSAGE * 4)
+        .on_upgrade(move |socket| run(socket, shared))
+        .into_response()
 }
 
 /// Frames per second over the last second of ticks that played a frame.
@@ -84,7 +105,10 @@ struct FpsMeter {
 
 impl FpsMeter {
     fn new() -> FpsMeter {
-        FpsMeter { times: [None; FPS as usize + 1], next: 0 }
+        FpsMeter {
+            times: [None; FPS as usize + 1],
+            next: 0,
+        }
     }
 
     fn clear(&mut self) {
@@ -114,7 +138,10 @@ impl FpsMeter {
 }
 
 async fn send_json(socket: &mut WebSocket, message: &ServerMessage) -> bool {
-    socket.send(Message::Text(message.to_json().into())).await.is_ok()
+    socket
+        .send(Message::Text(message.to_json().into()))
+        .await
+        .is_ok()
 }
 
 async fn send_view(socket: &mut WebSocket, session: &mut Session, fps: f32) -> bool {
@@ -125,7 +152,13 @@ async fn send_view(socket: &mut WebSocket, session: &mut Session, fps: f32) -> b
 }
 
 async fn send_error(socket: &mut WebSocket, err: &PlayError) -> bool {
-    send_json(socket, &ServerMessage::Error { message: err.to_string() }).await
+    send_json(
+        socket,
+        &ServerMessage::Error {
+            message: err.to_string(),
+        },
+    )
+    .await
 }
 
 /// One page's game loop (module header).

@@ -44,7 +44,13 @@ impl PlayConfig {
     /// Defaults for `task`: a 480 × 360 view, seed 0, `runs/human/<task>.jsonl`.
     pub fn new(task: TaskConfig) -> PlayConfig {
         let results = PathBuf::from("runs/human").join(format!("{}.jsonl", task.name));
-        PlayConfig { task, view_width: 480, view_height: 360, seed: 0, results }
+        PlayConfig {
+            task,
+            view_width: 480,
+            view_height: 360,
+            seed: 0,
+            results,
+        }
     }
 }
 
@@ -66,7 +72,12 @@ impl Shared {
         let (w, h) = (config.view_width, config.view_height);
         let in_range = |v: usize| (8..=MAX_VIEW).contains(&v);
         if !in_range(w) || !in_range(h) || w * obs.height != h * obs.width {
-            return Err(PlayError::BadView { width: w, height: h, obs_width: obs.width, obs_height: obs.height });
+            return Err(PlayError::BadView {
+                width: w,
+                height: h,
+                obs_width: obs.width,
+                obs_height: obs.height,
+            });
         }
         let mut view_task = config.task.clone();
         view_task.observation.width = w;
@@ -74,7 +85,13 @@ impl Shared {
         view_task.validate()?;
         World::new(&view_task, config.seed)?;
         let results = ResultsFile::new(config.results.clone());
-        Ok(Arc::new(Shared { config, view_task, episodes: AtomicU64::new(0), results, pilots }))
+        Ok(Arc::new(Shared {
+            config,
+            view_task,
+            episodes: AtomicU64::new(0),
+            results,
+            pilots,
+        }))
     }
 
     /// The validated configuration.
@@ -106,7 +123,9 @@ impl Shared {
     }
 
     fn next_seed(&self) -> u64 {
-        self.config.seed.wrapping_add(self.episodes.fetch_add(1, Ordering::Relaxed))
+        self.config
+            .seed
+            .wrapping_add(self.episodes.fetch_add(1, Ordering::Relaxed))
     }
 }
 
@@ -139,7 +158,12 @@ struct WatchGame {
 }
 
 impl WatchGame {
-    fn new(task: &TaskConfig, view_task: &TaskConfig, seed: u64, mut pilot: Box<dyn Pilot>) -> Result<WatchGame, PlayError> {
+    fn new(
+        task: &TaskConfig,
+        view_task: &TaskConfig,
+        seed: u64,
+        mut pilot: Box<dyn Pilot>,
+    ) -> Result<WatchGame, PlayError> {
         let obs = task.observation;
         let map = task.local_map.size;
         let eye = World::new(task, seed)?;
@@ -162,7 +186,12 @@ impl WatchGame {
     fn frame(&mut self) -> Result<(), PlayError> {
         if self.frames_to_decision == 0 {
             self.eye.render(&mut self.observation)?;
-            self.action = self.pilot.act(&self.observation, self.last_action, self.reward, &mut self.prediction)?;
+            self.action = self.pilot.act(
+                &self.observation,
+                self.last_action,
+                self.reward,
+                &mut self.prediction,
+            )?;
             self.last_action = Some(self.action);
             self.reward = 0.0;
             self.frames_to_decision = self.eye.task().action_repeat;
@@ -171,7 +200,9 @@ impl WatchGame {
         let outcome = self.eye.frame(self.action);
         self.shown.frame(self.action);
         if self.eye.ground_truth() != self.shown.ground_truth() {
-            return Err(PlayError::WorldsDiverged { frame: self.eye.task().episode_frames() - frame });
+            return Err(PlayError::WorldsDiverged {
+                frame: self.eye.task().episode_frames() - frame,
+            });
         }
         self.reward += outcome.reward;
         self.frames_to_decision -= 1;
@@ -204,7 +235,14 @@ impl Session {
     pub fn new(shared: Arc<Shared>) -> Result<Session, PlayError> {
         let human = HumanGame::new(&shared.view_task, shared.next_seed())?;
         let (w, h) = (shared.config.view_width, shared.config.view_height);
-        let mut session = Session { shared, mode: Mode::Idle, human, watch: None, held: None, view: vec![0; w * h * 3] };
+        let mut session = Session {
+            shared,
+            mode: Mode::Idle,
+            human,
+            watch: None,
+            held: None,
+            view: vec![0; w * h * 3],
+        };
         session.render()?;
         Ok(session)
     }
@@ -277,7 +315,12 @@ impl Session {
                     self.reset_to_idle()?;
                 }
                 let seed = self.shared.next_seed();
-                self.watch = Some(WatchGame::new(&self.shared.config.task, &self.shared.view_task, seed, pilot)?);
+                self.watch = Some(WatchGame::new(
+                    &self.shared.config.task,
+                    &self.shared.view_task,
+                    seed,
+                    pilot,
+                )?);
                 self.mode = Mode::Watching;
                 self.render()?;
                 Ok(true)
@@ -290,14 +333,20 @@ impl Session {
     /// the watched agent ends watching.
     pub fn tick(&mut self) -> Result<Tick, PlayError> {
         match self.mode {
-            Mode::Idle => Ok(Tick { show: false, finished: None }),
+            Mode::Idle => Ok(Tick {
+                show: false,
+                finished: None,
+            }),
             Mode::Playing => {
                 let frame = self.human.frame(self.held);
                 let Some(episode) = frame.finished else {
                     if frame.show {
                         self.render()?;
                     }
-                    return Ok(Tick { show: frame.show, finished: None });
+                    return Ok(Tick {
+                        show: frame.show,
+                        finished: None,
+                    });
                 };
                 let error = self.shared.results.append(&episode).err();
                 if let Some(err) = &error {
@@ -311,7 +360,10 @@ impl Session {
                     recorded: error.is_none(),
                 };
                 self.reset_to_idle()?;
-                Ok(Tick { show: true, finished: Some((message, error)) })
+                Ok(Tick {
+                    show: true,
+                    finished: Some((message, error)),
+                })
             }
             Mode::Watching => {
                 let stepped = match &mut self.watch {
@@ -323,7 +375,10 @@ impl Session {
                     return Err(err);
                 }
                 self.render()?;
-                Ok(Tick { show: true, finished: None })
+                Ok(Tick {
+                    show: true,
+                    finished: None,
+                })
             }
         }
     }
@@ -346,7 +401,11 @@ impl Session {
                 let p = &watch.prediction;
                 let predicted = MapView {
                     size,
-                    map: if p.map.len() == size * size { p.map.clone() } else { Vec::new() },
+                    map: if p.map.len() == size * size {
+                        p.map.clone()
+                    } else {
+                        Vec::new()
+                    },
                     position: p.position.map(|(x, y)| [x, y]),
                     yaw_deg: p.yaw_deg,
                 };
@@ -388,7 +447,10 @@ mod tests {
 
     fn lines(path: &std::path::Path) -> Vec<HumanEpisode> {
         match std::fs::read_to_string(path) {
-            Ok(text) => text.lines().map(|l| serde_json::from_str(l).unwrap()).collect(),
+            Ok(text) => text
+                .lines()
+                .map(|l| serde_json::from_str(l).unwrap())
+                .collect(),
             Err(_) => vec![],
         }
     }
@@ -400,7 +462,11 @@ mod tests {
         let mut session = Session::new(shared.clone()).unwrap();
         let first_view = session.view().to_vec();
         assert!(!session.tick().unwrap().show, "idle plays nothing");
-        session.handle(ClientMessage::Action { action: Some(KeyAction::LookLeft) }).unwrap();
+        session
+            .handle(ClientMessage::Action {
+                action: Some(KeyAction::LookLeft),
+            })
+            .unwrap();
         session.handle(ClientMessage::Start).unwrap();
         assert_eq!(session.mode(), Mode::Playing);
         let mut finished = None;
@@ -422,13 +488,28 @@ mod tests {
         }
         let (message, error) = finished.expect("a 1 s episode ends after 60 frames");
         assert!(error.is_none());
-        assert_eq!(message, ServerMessage::Episode { seed: 40, ret: 0.0, levels: 1, frames: 60, recorded: true });
+        assert_eq!(
+            message,
+            ServerMessage::Episode {
+                seed: 40,
+                ret: 0.0,
+                levels: 1,
+                frames: 60,
+                recorded: true
+            }
+        );
         let recorded = lines(&shared.config().results);
         assert_eq!(recorded.len(), 1);
         let ep = &recorded[0];
-        assert_eq!((ep.task.as_str(), ep.seed, ep.frames, ep.trajectory.len()), ("smoke", 40, 60, 60));
+        assert_eq!(
+            (ep.task.as_str(), ep.seed, ep.frames, ep.trajectory.len()),
+            ("smoke", 40, 60, 60)
+        );
         assert_eq!(ep.targets.len(), 2);
-        assert_eq!(ep.maze, World::new(&shared.config().task, 40).unwrap().maze_text());
+        assert_eq!(
+            ep.maze,
+            World::new(&shared.config().task, 40).unwrap().maze_text()
+        );
         // Idle again, with the next seed's episode, and nothing more is recorded.
         assert_eq!(session.mode(), Mode::Idle);
         assert_eq!(session.status(60.0).fps, 0.0);
@@ -461,7 +542,11 @@ mod tests {
         let err = session.handle(ClientMessage::Watch).unwrap_err();
         assert!(matches!(err, PlayError::NoCheckpoint), "{err}");
         assert!(err.to_string().contains("--checkpoint"));
-        session.handle(ClientMessage::Action { action: Some(KeyAction::Forward) }).unwrap();
+        session
+            .handle(ClientMessage::Action {
+                action: Some(KeyAction::Forward),
+            })
+            .unwrap();
         session.handle(ClientMessage::Start).unwrap();
         assert!(session.tick().unwrap().show);
     }
@@ -489,7 +574,13 @@ mod tests {
         fn reset(&mut self, _: u64) {
             self.resets.fetch_add(1, Ordering::Relaxed);
         }
-        fn act(&mut self, observation: &[u8], _: Option<Action>, _: f32, p: &mut Prediction) -> Result<Action, PlayError> {
+        fn act(
+            &mut self,
+            observation: &[u8],
+            _: Option<Action>,
+            _: f32,
+            p: &mut Prediction,
+        ) -> Result<Action, PlayError> {
             assert_eq!(observation.len(), 96 * 72 * 3);
             if self.acts.fetch_add(1, Ordering::Relaxed) >= self.fail_after {
                 return Err(PlayError::Pilot("scripted failure".into()));
@@ -506,7 +597,11 @@ mod tests {
         let resets = Arc::new(AtomicUsize::new(0));
         let (a, r) = (acts.clone(), resets.clone());
         let factory: PilotFactory = Arc::new(move || {
-            Ok(Box::new(Scripted { acts: a.clone(), resets: r.clone(), fail_after }) as Box<dyn Pilot>)
+            Ok(Box::new(Scripted {
+                acts: a.clone(),
+                resets: r.clone(),
+                fail_after,
+            }) as Box<dyn Pilot>)
         });
         (factory, acts, resets)
     }
@@ -526,11 +621,15 @@ mod tests {
         assert_ne!(session.view(), &before[..], "walking changes the view");
         // 60 frames at repeat 4 = 15 decisions, then the next episode's first 10 frames: 3 more.
         assert_eq!(acts.load(Ordering::Relaxed), 18);
-        assert_eq!(resets.load(Ordering::Relaxed), 2, "at the start and after the episode");
+        assert_eq!(
+            resets.load(Ordering::Relaxed),
+            2,
+            "at the start and after the episode"
+        );
         let status = session.status(60.0);
         let (truth, predicted) = (status.truth.unwrap(), status.predicted.unwrap());
         assert_eq!(truth.map.len(), 400);
-        assert!(truth.map.iter().any(|&v| v == 0.0), "the agent stands on open floor");
+        assert!(truth.map.contains(&0.0), "the agent stands on open floor");
         assert_eq!(predicted.map, vec![1.0; 400]);
         assert_eq!(predicted.position, Some([1.0, 2.0]));
         assert_eq!(predicted.yaw_deg, Some(-90.0));

@@ -7,10 +7,15 @@ use futures_util::{SinkExt, StreamExt};
 use play::{PlayConfig, Shared};
 use tokio_tungstenite::tungstenite::Message;
 
-type Socket = tokio_tungstenite::WebSocketStream<tokio_tungstenite::MaybeTlsStream<tokio::net::TcpStream>>;
+type Socket =
+    tokio_tungstenite::WebSocketStream<tokio_tungstenite::MaybeTlsStream<tokio::net::TcpStream>>;
 
 async fn next(ws: &mut Socket) -> Message {
-    tokio::time::timeout(Duration::from_secs(20), ws.next()).await.expect("a message within 20 s").unwrap().unwrap()
+    tokio::time::timeout(Duration::from_secs(20), ws.next())
+        .await
+        .expect("a message within 20 s")
+        .unwrap()
+        .unwrap()
 }
 
 /// The next text message, as JSON, skipping binary frames.
@@ -44,7 +49,9 @@ async fn the_socket_serves_frames_and_survives_malformed_messages() {
     config.view_width = 192;
     config.view_height = 144;
     let shared = Shared::new(config, None).unwrap();
-    let listener = play::server::bind("127.0.0.1:0".parse().unwrap()).await.unwrap();
+    let listener = play::server::bind("127.0.0.1:0".parse().unwrap())
+        .await
+        .unwrap();
     let addr = listener.local_addr().unwrap();
     let (stop, stopped) = tokio::sync::oneshot::channel::<()>();
     let server = tokio::spawn(play::server::serve(listener, shared, async {
@@ -54,25 +61,47 @@ async fn the_socket_serves_frames_and_survives_malformed_messages() {
     // The page itself and its script.
     for (path, needle) in [("/", "<canvas id=\"view\""), ("/play.js", "new WebSocket")] {
         let body = get(addr, path).await;
-        assert!(body.starts_with("HTTP/1.1 200") && body.contains(needle), "{path}: {body:.200}");
+        assert!(
+            body.starts_with("HTTP/1.1 200") && body.contains(needle),
+            "{path}: {body:.200}"
+        );
     }
     assert!(get(addr, "/etc/passwd").await.starts_with("HTTP/1.1 404"));
     let url = format!("ws://{addr}/ws");
     let (mut ws, _) = tokio_tungstenite::connect_async(&url).await.unwrap();
     let hello = next_json(&mut ws).await;
-    assert_eq!((hello["type"].as_str(), hello["width"].as_u64(), hello["watch"].as_bool()), (Some("hello"), Some(192), Some(false)));
-    let Message::Binary(frame) = next(&mut ws).await else { panic!("a view first") };
+    assert_eq!(
+        (
+            hello["type"].as_str(),
+            hello["width"].as_u64(),
+            hello["watch"].as_bool()
+        ),
+        (Some("hello"), Some(192), Some(false))
+    );
+    let Message::Binary(frame) = next(&mut ws).await else {
+        panic!("a view first")
+    };
     assert_eq!(frame.len(), 192 * 144 * 3);
     assert_eq!(next_json(&mut ws).await["mode"], "idle");
 
     // Malformed: each one answered with an error, the connection stays.
-    for bad in ["{", r#"{"type":"fly"}"#, r#"{"type":"start","file":"/etc/passwd"}"#, r#"{"type":"watch"}"#] {
+    for bad in [
+        "{",
+        r#"{"type":"fly"}"#,
+        r#"{"type":"start","file":"/etc/passwd"}"#,
+        r#"{"type":"watch"}"#,
+    ] {
         text(&mut ws, bad).await;
         let reply = next_json(&mut ws).await;
         assert_eq!(reply["type"], "error", "{bad}");
     }
-    ws.send(Message::Binary(vec![1, 2, 3].into())).await.unwrap();
-    assert!(next_json(&mut ws).await["message"].as_str().unwrap().contains("binary"));
+    ws.send(Message::Binary(vec![1, 2, 3].into()))
+        .await
+        .unwrap();
+    assert!(next_json(&mut ws).await["message"]
+        .as_str()
+        .unwrap()
+        .contains("binary"));
 
     // Play: frames stream with a running clock.
     text(&mut ws, r#"{"type":"action","action":"look_left"}"#).await;
@@ -84,7 +113,10 @@ async fn the_socket_serves_frames_and_survives_malformed_messages() {
             frames.push(status["frame"].as_u64().unwrap());
         }
     }
-    assert!(frames.windows(2).all(|w| w[1] == w[0] + 1), "one engine frame per tick: {frames:?}");
+    assert!(
+        frames.windows(2).all(|w| w[1] == w[0] + 1),
+        "one engine frame per tick: {frames:?}"
+    );
 
     // An oversized message closes only that socket; the server goes on.
     let _ = ws.send(Message::Text("x".repeat(100_000).into())).await;
@@ -93,5 +125,9 @@ async fn the_socket_serves_frames_and_survives_malformed_messages() {
     drop(other);
     drop(ws);
     stop.send(()).unwrap();
-    tokio::time::timeout(Duration::from_secs(20), server).await.unwrap().unwrap().unwrap();
+    tokio::time::timeout(Duration::from_secs(20), server)
+        .await
+        .unwrap()
+        .unwrap()
+        .unwrap();
 }

@@ -66,10 +66,20 @@ fn a_trained_checkpoint_plays_with_its_predictions_beside_the_truth() {
     assert_eq!(truth["map"].as_array().unwrap().len(), 400);
     let map = predicted["map"].as_array().unwrap();
     assert_eq!(map.len(), 400, "the map head predicts 20×20");
-    assert!(map.iter().all(|v| (0.0..=1.0).contains(&v.as_f64().unwrap())), "sigmoid probabilities");
-    assert!(predicted["position"].as_array().unwrap().len() == 2, "position head");
+    assert!(
+        map.iter()
+            .all(|v| (0.0..=1.0).contains(&v.as_f64().unwrap())),
+        "sigmoid probabilities"
+    );
+    assert!(
+        predicted["position"].as_array().unwrap().len() == 2,
+        "position head"
+    );
     let yaw = predicted["yaw_deg"].as_f64().unwrap();
-    assert!((-180.0..180.0).contains(&yaw) && ((yaw + 165.0) / 30.0).fract().abs() < 1e-6, "a bin centre: {yaw}");
+    assert!(
+        (-180.0..180.0).contains(&yaw) && ((yaw + 165.0) / 30.0).fract().abs() < 1e-6,
+        "a bin centre: {yaw}"
+    );
     // Same seed, same checkpoint → the same episode, frame by frame (sampling is seeded).
     assert_eq!(watch(&run, &results, 80), statuses);
     // Watching records nothing as human play.
@@ -80,6 +90,9 @@ fn a_trained_checkpoint_plays_with_its_predictions_beside_the_truth() {
 fn a_missing_checkpoint_fails_at_start_up_naming_it() {
     let dir = tempfile::tempdir().unwrap();
     let task = lab::TaskConfig::named("smoke").unwrap();
-    let err = CheckpointPilot::factory(&dir.path().join("missing-run"), &task).err().unwrap().to_string();
+    let err = CheckpointPilot::factory(&dir.path().join("missing-run"), &task)
+        .err()
+        .unwrap()
+        .to_string();
     assert!(err.contains("missing-run"), "{err}");
 }

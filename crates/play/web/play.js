@@ -11,7 +11,7 @@ const $ = (id) => document.getElementById(id);
 const view = $("view");
 const ctx = view.getContext("2d");
 // What the end-to-end test reads.
-const state = { hello: null, status: null, frames: 0, errors: [], episodes: [], sentActions: 0 };
+const state = { hello: null, status: null, runningFps: 0, frames: 0, errors: [], episodes: [], sentActions: 0 };
 window.playState = state;
 
 let image = null;
@@ -94,6 +94,7 @@ function drawMap(canvas, label, mv) {
 
 function showStatus(s) {
   state.status = s;
+  if (s.mode !== "idle") state.runningFps = s.fps;
   $("mode").textContent = s.mode;
   $("time").textContent = clock(s.time_left_s);
   $("hud-time").textContent = clock(s.time_left_s);

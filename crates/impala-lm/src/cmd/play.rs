@@ -37,7 +37,9 @@ pub struct Args {
 }
 
 fn parse_view(text: &str) -> anyhow::Result<(usize, usize)> {
-    let parsed = text.split_once('x').and_then(|(w, h)| Some((w.parse().ok()?, h.parse().ok()?)));
+    let parsed = text
+        .split_once('x')
+        .and_then(|(w, h)| Some((w.parse().ok()?, h.parse().ok()?)));
     match parsed {
         Some(size) => Ok(size),
         None => bail!("--view {text:?} is not WIDTHxHEIGHT, e.g. --view 480x360"),
@@ -59,15 +61,24 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     if let Some(results) = args.results {
         config.results = results;
     }
-    let (seed, results, name) = (config.seed, config.results.clone(), config.task.name.clone());
+    let (seed, results, name) = (
+        config.seed,
+        config.results.clone(),
+        config.task.name.clone(),
+    );
     let pilots = match &args.checkpoint {
-        Some(path) => Some(CheckpointPilot::factory(path, &config.task).context("fix --checkpoint")?),
+        Some(path) => {
+            Some(CheckpointPilot::factory(path, &config.task).context("fix --checkpoint")?)
+        }
         None => None,
     };
     let shared = Shared::new(config, pilots).context("fix --task or --view")?;
     play::server::run_until_ctrl_c(SocketAddr::new(args.host, args.port), shared, |addr| {
         // The first stdout line is the URL (tests read it when --port 0).
-        println!("impala-lm play: open http://{addr}/ (task {name}, seed {seed}, results {})", results.display());
+        println!(
+            "impala-lm play: open http://{addr}/ (task {name}, seed {seed}, results {})",
+            results.display()
+        );
         let _ = std::io::stdout().flush();
     })?;
     Ok(())
