@@ -32,7 +32,10 @@ const TINY: &[&str] = &[
 
 fn checkpoints(out: &Path) -> Vec<String> {
     let mut names: Vec<String> = std::fs::read_dir(out.join("checkpoints"))
-        .map(|d| d.map(|e| e.unwrap().file_name().to_string_lossy().into_owned()).collect())
+        .map(|d| {
+            d.map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+                .collect()
+        })
         .unwrap_or_default();
     names.sort();
     names
@@ -43,26 +46,46 @@ fn invalid_values_are_rejected_before_anything_starts() {
     let dir = tempfile::tempdir().unwrap();
     let out = dir.path().join("run");
     let cases: [(&[&str], &[&str]); 4] = [
-        (&["--set", "hyper.discount=1.5"], &["hyper.discount", "0 <= x <= 1"]),
+        (
+            &["--set", "hyper.discount=1.5"],
+            &["hyper.discount", "0 <= x <= 1"],
+        ),
         (&["--set", "actors=0"], &["actors", "1 ..= 1024"]),
         (&["--weights", "sometimes"], &["weights", "sometimes"]),
-        (&["--set", "hyper.lr=3"], &["unknown config field", "hyper.learning_rate"]),
+        (
+            &["--set", "hyper.lr=3"],
+            &["unknown config field", "hyper.learning_rate"],
+        ),
     ];
     for (flags, needles) in cases {
-        let o = bin().arg("train").args(TINY).arg("--out").arg(&out).args(flags).output().unwrap();
+        let o = bin()
+            .arg("train")
+            .args(TINY)
+            .arg("--out")
+            .arg(&out)
+            .args(flags)
+            .output()
+            .unwrap();
         let err = String::from_utf8_lossy(&o.stderr);
         assert_eq!(o.status.code(), Some(2), "{flags:?}: {err}");
         for n in needles {
             assert!(err.contains(n), "{flags:?}: `{n}` missing in: {err}");
         }
-        assert!(!out.exists(), "{flags:?}: nothing may be created for an invalid config");
+        assert!(
+            !out.exists(),
+            "{flags:?}: nothing may be created for an invalid config"
+        );
     }
 }
 
 #[test]
 fn an_unknown_task_names_the_known_ones() {
     let dir = tempfile::tempdir().unwrap();
-    let o = bin().args(["train", "--task", "stage9", "--no-progress", "--out"]).arg(dir.path().join("r")).output().unwrap();
+    let o = bin()
+        .args(["train", "--task", "stage9", "--no-progress", "--out"])
+        .arg(dir.path().join("r"))
+        .output()
+        .unwrap();
     let err = String::from_utf8_lossy(&o.stderr);
     assert_eq!(o.status.code(), Some(2), "{err}");
     assert!(err.contains("stage9") && err.contains("stage1"), "{err}");
@@ -72,18 +95,38 @@ fn an_unknown_task_names_the_known_ones() {
 fn train_then_resume_continues_the_frame_count() {
     let dir = tempfile::tempdir().unwrap();
     let out = dir.path().join("run");
-    let o = bin().arg("train").args(TINY).args(["--frames", "64", "--out"]).arg(&out).output().unwrap();
+    let o = bin()
+        .arg("train")
+        .args(TINY)
+        .args(["--frames", "64", "--out"])
+        .arg(&out)
+        .output()
+        .unwrap();
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     assert_eq!(checkpoints(&out), vec!["ckpt-0000000000064.safetensors"]);
     // Resume with only --out and a larger budget: config.toml of the run is the base.
-    let o = bin().args(["train", "--resume", "--no-progress", "--frames", "96", "--out"]).arg(&out).output().unwrap();
+    let o = bin()
+        .args([
+            "train",
+            "--resume",
+            "--no-progress",
+            "--frames",
+            "96",
+            "--out",
+        ])
+        .arg(&out)
+        .output()
+        .unwrap();
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     let summary: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
     assert_eq!(summary["frames"], 96);
     assert_eq!(summary["steps"], 3);
     let config = std::fs::read_to_string(out.join("config.toml")).unwrap();
-    assert!(config.contains("task = \"smoke\"") && config.contains("total_frames = 96"), "{config}");
+    assert!(
+        config.contains("task = \"smoke\"") && config.contains("total_frames = 96"),
+        "{config}"
+    );
 }
 
 #[test]
@@ -107,12 +150,18 @@ fn sigint_writes_a_checkpoint() {
         assert!(child.try_wait().unwrap().is_none(), "training exited early");
         std::thread::sleep(Duration::from_millis(100));
     }
-    let status = Command::new("kill").args(["-INT", &child.id().to_string()]).status().unwrap();
+    let status = Command::new("kill")
+        .args(["-INT", &child.id().to_string()])
+        .status()
+        .unwrap();
     assert!(status.success());
     let o = child.wait_with_output().unwrap();
     let err = String::from_utf8_lossy(&o.stderr);
     assert!(o.status.success(), "{err}");
-    assert!(err.contains("interrupted") && err.contains("--resume"), "{err}");
+    assert!(
+        err.contains("interrupted") && err.contains("--resume"),
+        "{err}"
+    );
     let ckpts = checkpoints(&out);
     assert_eq!(ckpts.len(), 1, "{ckpts:?}");
     let summary: serde_json::Value =
@@ -128,23 +177,43 @@ fn curriculum_runs_four_stages_each_from_the_previous_network() {
     let dir = tempfile::tempdir().unwrap();
     let root = dir.path().join("cur");
     // Scale so that every stage gets exactly one update of 32 frames (the minimum).
-    let mut flags: Vec<&str> = TINY.iter().copied().filter(|f| *f != "--task" && *f != "smoke").collect();
+    let mut flags: Vec<&str> = TINY
+        .iter()
+        .copied()
+        .filter(|f| *f != "--task" && *f != "smoke")
+        .collect();
     flags.extend(["--frames-scale", "1e-9"]);
-    let o = bin().arg("curriculum").args(&flags).arg("--out").arg(&root).output().unwrap();
+    let o = bin()
+        .arg("curriculum")
+        .args(&flags)
+        .arg("--out")
+        .arg(&root)
+        .output()
+        .unwrap();
     let err = String::from_utf8_lossy(&o.stderr);
     assert!(o.status.success(), "{err}");
     for k in 1..=4 {
-        let s: serde_json::Value =
-            serde_json::from_str(&std::fs::read_to_string(root.join(format!("stage{k}/summary.json"))).unwrap()).unwrap();
+        let s: serde_json::Value = serde_json::from_str(
+            &std::fs::read_to_string(root.join(format!("stage{k}/summary.json"))).unwrap(),
+        )
+        .unwrap();
         assert_eq!(s["frames"], 32, "stage {k}");
         let cfg = std::fs::read_to_string(root.join(format!("stage{k}/config.toml"))).unwrap();
         assert!(cfg.contains(&format!("task = \"stage{k}\"")), "{cfg}");
     }
     assert!(err.contains("starting from the network of"), "{err}");
-    let exp: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(root.join("experiment.json")).unwrap()).unwrap();
+    let exp: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(root.join("experiment.json")).unwrap())
+            .unwrap();
     assert_eq!(exp["runs"].as_array().unwrap().len(), 4);
     // Again: every stage is already finished.
-    let o = bin().arg("curriculum").args(&flags).arg("--out").arg(&root).output().unwrap();
+    let o = bin()
+        .arg("curriculum")
+        .args(&flags)
+        .arg("--out")
+        .arg(&root)
+        .output()
+        .unwrap();
     let err = String::from_utf8_lossy(&o.stderr);
     assert!(o.status.success(), "{err}");
     assert_eq!(err.matches(": already finished").count(), 4, "{err}");

@@ -87,9 +87,17 @@ pub fn bench_train(
 
 /// Returns of `episodes` episodes of a uniformly random policy on `task` (the baseline a
 /// learning curve must rise above), played by `worlds` worlds seeded from `seed`.
-pub fn random_policy_returns(task: &lab::TaskConfig, worlds: usize, episodes: usize, seed: u64) -> Result<Vec<f64>, TrainError> {
+pub fn random_policy_returns(
+    task: &lab::TaskConfig,
+    worlds: usize,
+    episodes: usize,
+    seed: u64,
+) -> Result<Vec<f64>, TrainError> {
     use rand::{Rng, SeedableRng};
-    let lab_err = |e: lab::LabError| TrainError::Task { task: task.name.clone(), message: e.to_string() };
+    let lab_err = |e: lab::LabError| TrainError::Task {
+        task: task.name.clone(),
+        message: e.to_string(),
+    };
     let mut lab = lab::VecLab::new(task, seed, worlds, 0).map_err(lab_err)?;
     let mut buf = lab.buffers();
     lab.observe(&mut buf).map_err(lab_err)?;

@@ -35,9 +35,20 @@ impl Grid {
         let theme = maze
             .variations
             .iter()
-            .map(|&c| if c.is_ascii_uppercase() { c - b'A' + 1 } else { 0 })
+            .map(|&c| {
+                if c.is_ascii_uppercase() {
+                    c - b'A' + 1
+                } else {
+                    0
+                }
+            })
             .collect();
-        Grid { height: maze.height, width: maze.width, open, theme }
+        Grid {
+            height: maze.height,
+            width: maze.width,
+            open,
+            theme,
+        }
     }
 
     /// Builds a grid from text rows (`*` wall, anything else open, default theme);
@@ -45,9 +56,20 @@ impl Grid {
     pub fn from_rows(rows: &[&str]) -> Grid {
         let height = rows.len();
         let width = rows.first().map_or(0, |r| r.len());
-        assert!(rows.iter().all(|r| r.len() == width), "rows of unequal length");
-        let open = rows.iter().flat_map(|r| r.bytes().map(|c| c != b'*')).collect();
-        Grid { height, width, open, theme: vec![0; height * width] }
+        assert!(
+            rows.iter().all(|r| r.len() == width),
+            "rows of unequal length"
+        );
+        let open = rows
+            .iter()
+            .flat_map(|r| r.bytes().map(|c| c != b'*'))
+            .collect();
+        Grid {
+            height,
+            width,
+            open,
+            theme: vec![0; height * width],
+        }
     }
 
     /// Whether cell (row, col) is open; anything outside the map is solid.
@@ -97,7 +119,10 @@ impl Grid {
 
     /// World extent in x (east) and y (north).
     pub fn extent(&self) -> (f32, f32) {
-        (CELL_SIZE * self.width as f32, CELL_SIZE * self.height as f32)
+        (
+            CELL_SIZE * self.width as f32,
+            CELL_SIZE * self.height as f32,
+        )
     }
 }
 

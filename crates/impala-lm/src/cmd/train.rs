@@ -219,13 +219,27 @@ pub fn bench(args: BenchTrainArgs) -> anyhow::Result<()> {
         args.seconds
     );
     if let Some(episodes) = args.random_episodes {
-        anyhow::ensure!((1..=1_000_000).contains(&episodes), "--random-episodes {episodes}: allowed 1 ..= 1000000");
+        anyhow::ensure!(
+            (1..=1_000_000).contains(&episodes),
+            "--random-episodes {episodes}: allowed 1 ..= 1000000"
+        );
         let task = impala::run::resolve_task(&args.task)?;
-        let seed = args.exp.seed.as_deref().unwrap_or("1").parse::<u64>().context("--seed: expected an integer")?;
+        let seed = args
+            .exp
+            .seed
+            .as_deref()
+            .unwrap_or("1")
+            .parse::<u64>()
+            .context("--seed: expected an integer")?;
         let returns = impala::bench::random_policy_returns(&task, 20, episodes, seed)?;
         let mean = returns.iter().sum::<f64>() / returns.len() as f64;
-        let sd = (returns.iter().map(|r| (r - mean).powi(2)).sum::<f64>() / returns.len() as f64).sqrt();
-        println!("random policy on {}: {} episodes, mean return {mean:.3} (sd {sd:.3}), seed {seed}", task.name, returns.len());
+        let sd =
+            (returns.iter().map(|r| (r - mean).powi(2)).sum::<f64>() / returns.len() as f64).sqrt();
+        println!(
+            "random policy on {}: {} episodes, mean return {mean:.3} (sd {sd:.3}), seed {seed}",
+            task.name,
+            returns.len()
+        );
         return Ok(());
     }
     let split = |v: &Option<String>| -> Vec<Option<String>> {
