@@ -2,6 +2,8 @@
 //! state resets, finite-difference gradient checks (f64, tiny sizes), each loss decreasing when
 //! trained alone, checkpoints and error paths.
 
+use std::sync::{Mutex, MutexGuard, PoisonError};
+
 use tch::{nn, Device, Kind, Tensor};
 
 use crate::*;
@@ -9,9 +11,15 @@ use crate::*;
 const T1: i64 = 5; // T+1
 const B: i64 = 3;
 
-/// Tiny tensors gain nothing from threads, and under load OpenMP spin-waits make them very slow.
-fn one_thread() {
+/// Serialises the tests that draw from torch's global generator: it is shared by all test
+/// threads, so a test that seeds it and then builds a "fixed" batch would otherwise draw
+/// different numbers whenever another test draws in between. Also one intra-op thread: tiny
+/// tensors gain nothing from threads, and under load OpenMP spin-waits make them very slow.
+pub(crate) fn exclusive() -> MutexGuard<'static, ()> {
+    static TORCH_RNG: Mutex<()> = Mutex::new(());
+    let guard = TORCH_RNG.lock().unwrap_or_else(PoisonError::into_inner);
     tch::set_num_threads(1);
+    guard
 }
 
 fn tiny_cfg(aux: AuxSet, weighting: Weighting) -> AgentConfig {
@@ -92,7 +100,7 @@ fn value(t: &Tensor) -> f64 {
 
 #[test]
 fn full_parameter_count() {
-    one_thread();
+    let _rng = exclusive();
     // Appendix A with single-bias LSTMs:
     //   encoder convs 9,728 + 41,632 + 46,240 = 97,600; encoder linear 3456·256 + 256 = 884,992
     //   pose LSTM (256+128)·512 + 512 = 197,120; position 16,512 + 387; yaw 1,548;
@@ -161,7 +169,7 @@ fn tiny_learner(cfg: &AgentConfig, seed: i64) -> Learner {
 
 #[test]
 fn step_by_step_equals_unroll_and_done_resets_state() {
-    one_thread();
+    let _rng = exclusive();
     let cfg = tiny_cfg(AuxSet::all(), Weighting::Learned);
     let learner = tiny_learner(&cfg, 3);
     let net = learner.network();
@@ -231,6 +239,7 @@ fn step_by_step_equals_unroll_and_done_resets_state() {
 
 #[test]
 fn layouts_agree_with_the_fp32_reference() {
+    let _rng = exclusive();
     let cfg = tiny_cfg(AuxSet::all(), Weighting::Learned);
     let build = |c: &AgentConfig| {
         tch::manual_seed(5);
@@ -311,7 +320,7 @@ fn assert_close(name: &str, (a, n): (f64, f64)) {
 
 #[test]
 fn gradient_checks_for_every_loss() {
-    one_thread();
+    let _rng = exclusive();
     let cfg = tiny_cfg(AuxSet::all(), Weighting::Learned);
     let learner = tiny_learner(&cfg, 7);
     let b = batch(&cfg, 8, learner.network());
@@ -449,7 +458,7 @@ fn train_alone(term: &str) -> (f64, f64) {
 
 #[test]
 fn each_loss_decreases_when_trained_alone() {
-    one_thread();
+    let _rng = exclusive();
     for term in [
         "policy",
         "baseline",
@@ -467,7 +476,7 @@ fn each_loss_decreases_when_trained_alone() {
 
 #[test]
 fn learned_weights_are_trained() {
-    one_thread();
+    let _rng = exclusive();
     let cfg = tiny_cfg(AuxSet::all(), Weighting::Learned);
     tch::manual_seed(4);
     let mut learner = Learner::new(&cfg, Device::Cpu).unwrap();
@@ -486,7 +495,7 @@ fn learned_weights_are_trained() {
 
 #[test]
 fn checkpoint_round_trip_is_bit_exact_and_corruption_is_an_error() {
-    one_thread();
+    let _rng = exclusive();
     let cfg = tiny_cfg(AuxSet::all(), Weighting::Learned);
     tch::manual_seed(1);
     let mut a = Learner::new(&cfg, Device::Cpu).unwrap();
@@ -568,7 +577,7 @@ fn checkpoint_round_trip_is_bit_exact_and_corruption_is_an_error() {
 
 #[test]
 fn non_finite_loss_skips_the_update() {
-    one_thread();
+    let _rng = exclusive();
     let cfg = tiny_cfg(AuxSet::all(), Weighting::Learned);
     tch::manual_seed(1);
     let mut l = Learner::new(&cfg, Device::Cpu).unwrap();
@@ -590,7 +599,7 @@ fn non_finite_loss_skips_the_update() {
 
 #[test]
 fn bad_inputs_are_errors_naming_the_input() {
-    one_thread();
+    let _rng = exclusive();
     let cfg = tiny_cfg(AuxSet::all(), Weighting::Learned);
     tch::manual_seed(1);
     let mut l = Learner::new(&cfg, Device::Cpu).unwrap();
@@ -648,7 +657,7 @@ fn bad_inputs_are_errors_naming_the_input() {
 
 #[test]
 fn learning_rate_anneals_linearly() {
-    one_thread();
+    let _rng = exclusive();
     assert_eq!(lr_at(0, 100, 0.5), 0.5);
     assert!((lr_at(25, 100, 0.5) - 0.375).abs() < 1e-15);
     assert_eq!(lr_at(100, 100, 0.5), 0.0);
@@ -657,7 +666,7 @@ fn learning_rate_anneals_linearly() {
 
 #[test]
 fn global_norm_clipping_scales_the_rmsprop_step() {
-    one_thread();
+    let _rng = exclusive();
     // Hand computation of one clipped TF-RMSProp step over the whole network:
     // g_c = g·c/‖g‖, ms = 0.99 + 0.01·g_c², θ ← θ − lr·g_c/√(ms + 0.1).
     let clip = 1e-3;
@@ -694,7 +703,7 @@ fn global_norm_clipping_scales_the_rmsprop_step() {
 
 #[test]
 fn every_auxiliary_combination_builds_and_trains() {
-    one_thread();
+    let _rng = exclusive();
     for bits in 0..16u32 {
         let aux = AuxSet {
             pose: bits & 1 != 0,
@@ -727,7 +736,7 @@ fn every_auxiliary_combination_builds_and_trains() {
 fn actor_learner_loop_learns_a_bandit() {
     // End-to-end sign check: actors act with `step`, trajectories follow the scalable_agent
     // layout, and V-trace + the policy loss must raise the probability of the rewarded action.
-    one_thread();
+    let _rng = exclusive();
     let cfg = AgentConfig {
         learning_rate: 0.01,
         ..tiny_cfg(AuxSet::none(), Weighting::Learned)

@@ -308,6 +308,7 @@ mod tests {
     #[test]
     fn on_policy_equals_n_step_returns() {
         // π = μ: v_s = Σ_{t=s}^{T−1} (Π_{i<t} γ_i) r_t + (Π γ) V(x_T), the n-step Bellman target.
+        let _rng = crate::tests::exclusive();
         let (t_len, b) = (6usize, 2usize);
         let logits = Tensor::randn([t_len as i64, b as i64, 4], (Kind::Double, Device::Cpu));
         let actions = Tensor::from_slice(&[0i64, 1, 2, 3, 0, 1, 2, 3, 1, 1, 0, 2])
