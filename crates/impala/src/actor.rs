@@ -66,18 +66,7 @@ pub(crate) struct GroupConfig {
 #[derive(Debug)]
 pub(crate) enum ActorEvent {
     /// An episode finished.
-    Episode {
-        /// Global actor index.
-        actor: usize,
-        /// Undiscounted return.
-        ret: f64,
-        /// Levels cleared.
-        levels: u32,
-        /// Frames of the episode.
-        episode_frames: u64,
-        /// Total environment frames when it finished.
-        env_frames: u64,
-    },
+    Episode(FinishedEpisode),
     /// A group panicked and restarted.
     Restarted {
         /// Global index of the group's first actor.
@@ -87,6 +76,21 @@ pub(crate) enum ActorEvent {
     },
     /// A group failed for good (the run stops).
     Failed(String),
+}
+
+/// One finished episode, as an actor saw it.
+#[derive(Debug)]
+pub(crate) struct FinishedEpisode {
+    /// Global actor index.
+    pub actor: usize,
+    /// Undiscounted return.
+    pub ret: f64,
+    /// Levels cleared.
+    pub levels: u32,
+    /// Frames of the episode.
+    pub episode_frames: u64,
+    /// Total environment frames when it finished.
+    pub env_frames: u64,
 }
 
 /// Runs one group until the stop flag is set, restarting it after panics.
@@ -235,13 +239,13 @@ fn run_once(
         for j in 0..n {
             if buf.dones[j] {
                 episodes[j] += 1;
-                let _ = events.send(ActorEvent::Episode {
+                let _ = events.send(ActorEvent::Episode(FinishedEpisode {
                     actor: cfg.first_actor + j,
                     ret: f64::from(buf.episode_returns[j]),
                     levels: buf.episode_levels[j],
                     episode_frames,
                     env_frames,
-                });
+                }));
             }
             yaw[j] = i64::from(buf.yaw_bins[j]);
             let step = env_step(&buf, j, yaw[j], level_id(episodes[j], buf.levels[j]));

@@ -13,7 +13,7 @@ use crossbeam_channel::RecvTimeoutError;
 use rand::{Rng, SeedableRng};
 use tch::{nn, Device};
 
-use crate::actor::{run_group, ActorEvent, ActorShared, GroupConfig};
+use crate::actor::{run_group, ActorEvent, ActorShared, FinishedEpisode, GroupConfig};
 use crate::batch::{agent_config, BatchBuilder};
 use crate::checkpoint::{Checkpoint, CheckpointDir, CheckpointMeta, TensorRecord, FORMAT_VERSION};
 use crate::config::{DeviceKind, ExperimentConfig};
@@ -280,7 +280,7 @@ pub fn train(opts: TrainOptions) -> Result<TrainOutcome, TrainError> {
     let mut learner = agent::Learner::new(&acfg, device).map_err(agent_error)?;
     let mut frames = 0u64;
     let mut steps = 0u64;
-    let mut episodes = 0u64;
+    let mut episodes_at_checkpoint = 0u64;
     let mut wall_offset = 0.0;
     let mut skipped = 0u64;
     if opts.resume && !ckdir.list()?.is_empty() {
@@ -293,7 +293,7 @@ pub fn train(opts: TrainOptions) -> Result<TrainOutcome, TrainError> {
         );
         frames = meta.frames;
         steps = meta.steps;
-        episodes = meta.episodes;
+        episodes_at_checkpoint = meta.episodes;
         wall_offset = meta.wall_s;
         skipped = meta.skipped_updates;
         rng = meta.rng;
@@ -315,13 +315,7 @@ pub fn train(opts: TrainOptions) -> Result<TrainOutcome, TrainError> {
         .map_err(|e| TrainError::io(run.config(), e))?;
 
     // --- Metrics writers. ---
-    let past = crate::output::read_episodes(&run.episodes())
-        .map_err(|e| TrainError::io(run.episodes(), e))?;
-    let mut last100: VecDeque<f64> = past.iter().rev().take(100).rev().map(|e| e.ret).collect();
-    let mut levels_total: u64 = past.iter().map(|e| u64::from(e.levels)).sum();
-    episodes = episodes.max(past.len() as u64);
-    let mut episodes_out =
-        JsonlWriter::append(&run.episodes()).map_err(|e| TrainError::io(run.episodes(), e))?;
+    let mut episodes = EpisodeLog::open(run.episodes(), episodes_at_checkpoint)?;
     let mut learner_out =
         JsonlWriter::append(&run.learner()).map_err(|e| TrainError::io(run.learner(), e))?;
     let unix_now = std::time::SystemTime::now()
@@ -425,31 +419,7 @@ pub fn train(opts: TrainOptions) -> Result<TrainOutcome, TrainError> {
         let wall = wall_offset + start.elapsed().as_secs_f64();
         while let Ok(ev) = event_rx.try_recv() {
             match ev {
-                ActorEvent::Episode {
-                    actor,
-                    ret,
-                    levels,
-                    episode_frames,
-                    env_frames,
-                } => {
-                    episodes += 1;
-                    levels_total += u64::from(levels);
-                    last100.push_back(ret);
-                    if last100.len() > 100 {
-                        last100.pop_front();
-                    }
-                    let rec = EpisodeRecord {
-                        frames: env_frames,
-                        ret,
-                        levels,
-                        episode_frames,
-                        actor,
-                        wall_s: wall,
-                    };
-                    episodes_out
-                        .write(&rec)
-                        .map_err(|e| TrainError::io(run.episodes(), e))?;
-                }
+                ActorEvent::Episode(ep) => episodes.record(ep, u64::MAX, wall)?,
                 ActorEvent::Restarted {
                     first_actor,
                     message,
@@ -473,7 +443,7 @@ pub fn train(opts: TrainOptions) -> Result<TrainOutcome, TrainError> {
             Err(RecvTimeoutError::Timeout) => {
                 let fps = (frames - session_start_frames) as f64
                     / start.elapsed().as_secs_f64().max(1e-9);
-                progress.update(frames, fps, mean(&last100), levels_total);
+                progress.update(frames, fps, episodes.mean_last100(), episodes.levels);
                 continue;
             }
             Err(RecvTimeoutError::Disconnected) => {
@@ -529,7 +499,7 @@ pub fn train(opts: TrainOptions) -> Result<TrainOutcome, TrainError> {
                 let env_fps = (env_frames - env_start) as f64 / now_s.max(1e-9);
                 let mut scalars = report.metrics();
                 scalars.push(("charts/entropy".into(), report.mean_entropy));
-                if let Some(m) = mean(&last100) {
+                if let Some(m) = episodes.mean_last100() {
                     scalars.push(("charts/episodic_return".into(), m));
                 }
                 scalars.extend([
@@ -560,9 +530,7 @@ pub fn train(opts: TrainOptions) -> Result<TrainOutcome, TrainError> {
                 learner_out
                     .flush()
                     .map_err(|e| TrainError::io(run.learner(), e))?;
-                episodes_out
-                    .flush()
-                    .map_err(|e| TrainError::io(run.episodes(), e))?;
+                episodes.flush()?;
                 tb.scalars(
                     frames as i64,
                     unix_now + now_s,
@@ -570,7 +538,7 @@ pub fn train(opts: TrainOptions) -> Result<TrainOutcome, TrainError> {
                 )
                 .and_then(|_| tb.flush())
                 .map_err(|e| TrainError::io(run.tb(), e))?;
-                progress.update(frames, fps, mean(&last100), levels_total);
+                progress.update(frames, fps, episodes.mean_last100(), episodes.levels);
             }
             Err(agent::AgentError::NonFinite { what, value }) => {
                 // Quarantine: the update was skipped inside the learner; count it.
@@ -593,7 +561,7 @@ pub fn train(opts: TrainOptions) -> Result<TrainOutcome, TrainError> {
             let meta = meta_now(
                 frames,
                 steps,
-                episodes,
+                episodes.count,
                 skipped,
                 &rng,
                 wall,
@@ -612,36 +580,13 @@ pub fn train(opts: TrainOptions) -> Result<TrainOutcome, TrainError> {
         let _ = h.join();
     }
     while let Ok(ev) = event_rx.try_recv() {
-        if let ActorEvent::Episode {
-            actor,
-            ret,
-            levels,
-            episode_frames,
-            env_frames,
-        } = ev
-        {
-            episodes += 1;
-            levels_total += u64::from(levels);
-            last100.push_back(ret);
-            if last100.len() > 100 {
-                last100.pop_front();
-            }
-            let rec = EpisodeRecord {
-                frames: env_frames.min(frames),
-                ret,
-                levels,
-                episode_frames,
-                actor,
-                wall_s: wall,
-            };
-            episodes_out
-                .write(&rec)
-                .map_err(|e| TrainError::io(run.episodes(), e))?;
+        if let ActorEvent::Episode(ep) = ev {
+            // Stamped no later than the learner's frame count, so that a resume from this
+            // final checkpoint keeps them.
+            episodes.record(ep, frames, wall)?;
         }
     }
-    episodes_out
-        .flush()
-        .map_err(|e| TrainError::io(run.episodes(), e))?;
+    episodes.flush()?;
     learner_out
         .flush()
         .map_err(|e| TrainError::io(run.learner(), e))?;
@@ -652,7 +597,7 @@ pub fn train(opts: TrainOptions) -> Result<TrainOutcome, TrainError> {
         let meta = meta_now(
             frames,
             steps,
-            episodes,
+            episodes.count,
             skipped,
             &rng,
             wall,
@@ -664,8 +609,8 @@ pub fn train(opts: TrainOptions) -> Result<TrainOutcome, TrainError> {
     let summary = Summary {
         frames,
         steps,
-        episodes,
-        mean_return_last_100: mean(&last100),
+        episodes: episodes.count,
+        mean_return_last_100: episodes.mean_last100(),
         wall_s: wall,
         fps: frames as f64 / wall.max(1e-9),
         skipped_updates: skipped,
@@ -677,8 +622,8 @@ pub fn train(opts: TrainOptions) -> Result<TrainOutcome, TrainError> {
     progress.update(
         frames,
         (frames - session_start_frames) as f64 / session_s.max(1e-9),
-        mean(&last100),
-        levels_total,
+        episodes.mean_last100(),
+        episodes.levels,
     );
     progress.finish();
     if let Some(err) = failure {
@@ -708,6 +653,63 @@ fn ckdir_display(run: &RunDir) -> String {
     run.checkpoints().display().to_string()
 }
 
-fn mean(v: &VecDeque<f64>) -> Option<f64> {
-    (!v.is_empty()).then(|| v.iter().sum::<f64>() / v.len() as f64)
+/// Finished episodes: the counts the progress bar, summary and checkpoints show, and
+/// `episodes.jsonl`, which continues across resumes.
+struct EpisodeLog {
+    count: u64,
+    levels: u64,
+    last100: VecDeque<f64>,
+    out: JsonlWriter,
+    path: PathBuf,
+}
+
+impl EpisodeLog {
+    /// Opens `path` for appending; the statistics start from the episodes already in it (at
+    /// least `count_at_checkpoint` of them).
+    fn open(path: PathBuf, count_at_checkpoint: u64) -> Result<Self, TrainError> {
+        let past = crate::output::read_episodes(&path).map_err(|e| TrainError::io(&path, e))?;
+        let out = JsonlWriter::append(&path).map_err(|e| TrainError::io(&path, e))?;
+        Ok(Self {
+            count: count_at_checkpoint.max(past.len() as u64),
+            levels: past.iter().map(|e| u64::from(e.levels)).sum(),
+            last100: past.iter().rev().take(100).rev().map(|e| e.ret).collect(),
+            out,
+            path,
+        })
+    }
+
+    /// Counts and writes one episode, its frame stamp capped at `max_frames`.
+    fn record(
+        &mut self,
+        ep: FinishedEpisode,
+        max_frames: u64,
+        wall_s: f64,
+    ) -> Result<(), TrainError> {
+        self.count += 1;
+        self.levels += u64::from(ep.levels);
+        self.last100.push_back(ep.ret);
+        if self.last100.len() > 100 {
+            self.last100.pop_front();
+        }
+        let rec = EpisodeRecord {
+            frames: ep.env_frames.min(max_frames),
+            ret: ep.ret,
+            levels: ep.levels,
+            episode_frames: ep.episode_frames,
+            actor: ep.actor,
+            wall_s,
+        };
+        self.out
+            .write(&rec)
+            .map_err(|e| TrainError::io(&self.path, e))
+    }
+
+    fn flush(&mut self) -> Result<(), TrainError> {
+        self.out.flush().map_err(|e| TrainError::io(&self.path, e))
+    }
+
+    fn mean_last100(&self) -> Option<f64> {
+        let n = self.last100.len();
+        (n > 0).then(|| self.last100.iter().sum::<f64>() / n as f64)
+    }
 }
