@@ -191,7 +191,10 @@ pub struct Net {
     /// Channels-last memory layout of the conv stack; default true (same maths, faster with
     /// oneDNN on CPU, see docs/PERFORMANCE.md).
     pub channels_last: bool,
-    /// Encoder convolutions and linear layer in bfloat16; default false.
+    /// Encoder convolutions and linear layer in bfloat16. Default: on where the CPU computes
+    /// bf16 natively (AVX512-BF16: the learner step is 1.9× faster, docs/PERFORMANCE.md, and
+    /// every learning result in docs/RESULTS.md used it), off elsewhere, where oneDNN would
+    /// emulate it slowly. The resolved value is written to the run's config.toml.
     pub bf16: bool,
 }
 
@@ -200,8 +203,19 @@ impl Default for Net {
         Net {
             size: NetSize::Thesis,
             channels_last: true,
-            bf16: false,
+            bf16: native_bf16(),
         }
+    }
+}
+
+fn native_bf16() -> bool {
+    #[cfg(target_arch = "x86_64")]
+    {
+        std::arch::is_x86_feature_detected!("avx512bf16")
+    }
+    #[cfg(not(target_arch = "x86_64"))]
+    {
+        false
     }
 }
 
