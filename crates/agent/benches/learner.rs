@@ -131,7 +131,10 @@ fn main() -> Result<(), agent::AgentError> {
         .and_then(|s| s.parse().ok())
         .unwrap_or(3);
     let device = match std::env::var("AGENT_BENCH_DEVICE").as_deref() {
-        Ok("cuda") => Device::Cuda(0),
+        Ok("cuda") => agent::cuda_device().unwrap_or_else(|why| {
+            eprintln!("AGENT_BENCH_DEVICE=cuda: {why}");
+            std::process::exit(2)
+        }),
         _ => Device::Cpu,
     };
     set_torch_threads(threads);

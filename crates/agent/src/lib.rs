@@ -28,7 +28,7 @@
 //!
 //! tch::manual_seed(1);
 //! let cfg = AgentConfig::default(); // IMPALA-LM, learned weights, Table 5-4
-//! let mut learner = Learner::new(&cfg, Device::cuda_if_available())?;
+//! let mut learner = Learner::new(&cfg, agent::cuda_device().unwrap_or(Device::Cpu))?;
 //! println!("{} parameters", learner.network().parameter_count()); // 2,125,480
 //! let net = learner.network();
 //! let state = net.initial_state(2, net.device());
@@ -57,6 +57,7 @@
 
 mod checkpoint;
 mod config;
+mod cuda;
 mod learner;
 pub mod losses;
 mod net;
@@ -67,6 +68,7 @@ mod vtrace;
 mod tests;
 
 pub use config::{AgentConfig, AuxLambdas, AuxSet, NetSizes, RewardClipping, Weighting};
+pub use cuda::cuda_device;
 pub use learner::{
     load_network, lr_at, AuxTerm, Batch, Learner, LossTerms, UpdateReport, POSITION_SCALE,
 };

@@ -167,7 +167,7 @@ fn sigint_writes_a_checkpoint() {
     let summary: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
     let frames = summary["frames"].as_u64().unwrap();
-    assert!(frames >= 32 && frames % 32 == 0, "{summary}");
+    assert!(frames >= 32 && frames.is_multiple_of(32), "{summary}");
     assert_eq!(ckpts[0], format!("ckpt-{frames:013}.safetensors"));
     assert_eq!(summary["finished"], false);
 }

@@ -122,8 +122,8 @@ pub enum TrainError {
         source: std::io::Error,
     },
     /// CUDA was requested but is not available.
-    #[error("no CUDA device found; use `--device cpu`")]
-    NoCuda,
+    #[error("--device cuda: {0}; or use `--device cpu`")]
+    NoCuda(String),
     /// Too many consecutive updates had non-finite losses or gradients.
     #[error("{count} consecutive updates had a NaN/inf loss or gradient; stopped (the last good checkpoint is kept)")]
     Diverged {

@@ -113,8 +113,7 @@ pub fn resolve_task(task: &str) -> Result<lab::TaskConfig, TrainError> {
 pub fn device_of(kind: DeviceKind) -> Result<Device, TrainError> {
     match kind {
         DeviceKind::Cpu => Ok(Device::Cpu),
-        DeviceKind::Cuda if tch::Cuda::is_available() => Ok(Device::Cuda(0)),
-        DeviceKind::Cuda => Err(TrainError::NoCuda),
+        DeviceKind::Cuda => agent::cuda_device().map_err(TrainError::NoCuda),
     }
 }
 

@@ -15,7 +15,7 @@ pub enum BenchCommand {
     /// frames (action_repeat per agent step), for each thread count.
     Lab(LabBenchArgs),
     /// End-to-end training frames per second (actors, inference, learner) over a fixed wall time.
-    Train(super::train::BenchTrainArgs),
+    Train(Box<super::train::BenchTrainArgs>),
 }
 
 /// Flags of `bench lab`.
@@ -45,7 +45,7 @@ pub struct LabBenchArgs {
 pub fn run(command: BenchCommand) -> anyhow::Result<()> {
     match command {
         BenchCommand::Lab(args) => bench_lab(args),
-        BenchCommand::Train(args) => super::train::bench(args),
+        BenchCommand::Train(args) => super::train::bench(*args),
     }
 }
 

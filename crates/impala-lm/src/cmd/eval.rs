@@ -59,8 +59,7 @@ pub struct Args {
 fn device(name: &str) -> anyhow::Result<tch::Device> {
     match name {
         "cpu" => Ok(tch::Device::Cpu),
-        "cuda" if tch::Cuda::is_available() => Ok(tch::Device::Cuda(0)),
-        "cuda" => bail!("--device cuda: no CUDA device found; use `--device cpu`"),
+        "cuda" => Ok(impala::run::device_of(impala::config::DeviceKind::Cuda)?),
         other => bail!("--device {other}: use cpu or cuda"),
     }
 }
