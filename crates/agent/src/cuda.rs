@@ -20,7 +20,7 @@ pub fn cuda_device() -> Result<Device, String> {
     } else {
         Err(
             "libtorch's CUDA library is loaded but sees no CUDA device (no GPU or no NVIDIA \
-             driver here); use the CPU"
+             driver here)"
                 .into(),
         )
     }
