@@ -49,6 +49,19 @@ fn expect(what: &str, t: &Tensor, dims: &[i64]) -> Result<(), AgentError> {
     Ok(())
 }
 
+/// The size of `t`, which must have the named dimensions, e.g. "[T, B]".
+fn dims_of(what: &str, t: &Tensor, names: &str) -> Result<Vec<i64>, AgentError> {
+    let s = t.size();
+    if s.len() != names.split(',').count() {
+        return Err(AgentError::Shape {
+            what: what.into(),
+            expected: names.into(),
+            got: format!("{s:?}"),
+        });
+    }
+    Ok(s)
+}
+
 /// log π(a|x) of the taken actions: `logits` [T, B, A], `actions` i64 [T, B] → [T, B].
 pub fn action_log_probs(logits: &Tensor, actions: &Tensor) -> Tensor {
     logits
@@ -76,14 +89,7 @@ pub fn vtrace_from_logits(
     bootstrap_value: &Tensor,
     clips: VTraceClips,
 ) -> Result<VTraceReturns, AgentError> {
-    let s = target_logits.size();
-    if s.len() != 3 {
-        return Err(AgentError::Shape {
-            what: "target_logits".into(),
-            expected: "[T, B, A]".into(),
-            got: format!("{s:?}"),
-        });
-    }
+    let s = dims_of("target_logits", target_logits, "[T, B, A]")?;
     expect("behaviour_logits", behaviour_logits, &s)?;
     expect("actions", actions, &s[..2])?;
     tch::no_grad(|| {
@@ -110,14 +116,7 @@ pub fn vtrace_from_importance_weights(
     bootstrap_value: &Tensor,
     clips: VTraceClips,
 ) -> Result<VTraceReturns, AgentError> {
-    let s = log_rhos.size();
-    if s.len() != 2 {
-        return Err(AgentError::Shape {
-            what: "log_rhos".into(),
-            expected: "[T, B]".into(),
-            got: format!("{s:?}"),
-        });
-    }
+    let s = dims_of("log_rhos", log_rhos, "[T, B]")?;
     expect("discounts", discounts, &s)?;
     expect("rewards", rewards, &s)?;
     expect("values", values, &s)?;
