@@ -44,9 +44,12 @@ impl Figure for BoxesFigure<'_> {
             .zip(self.tasks)
         {
             let n = task.agents.len();
+            // Long agent labels would run into their neighbours: cut to the box's width
+            // (≈ 7.5 px per character at this font size).
+            let fits = (panel.dim_in_pixel().0 as f64 / n.max(1) as f64 / 7.5) as usize;
             let label_of = |x: &f64| {
                 let a = task.agents.get(x.round().max(0.0) as usize);
-                a.map(|a| format!("{} ({})", a.agent, a.stats.n))
+                a.map(|a| shorten(&format!("{} ({})", a.agent, a.stats.n), fits))
                     .unwrap_or_default()
             };
             let mut chart = ChartBuilder::on(panel)
@@ -225,5 +228,24 @@ impl Figure for TrajectoryFigure<'_> {
             )
         }))?;
         Ok(())
+    }
+}
+
+/// `text` cut to at most `max` characters, the cut marked with "…".
+fn shorten(text: &str, max: usize) -> String {
+    if text.chars().count() <= max {
+        return text.to_string();
+    }
+    let kept: String = text.chars().take(max.saturating_sub(1)).collect();
+    format!("{kept}…")
+}
+
+#[cfg(test)]
+mod tests {
+    #[test]
+    fn long_labels_are_cut_and_marked() {
+        assert_eq!(super::shorten("random (5)", 10), "random (5)");
+        assert_eq!(super::shorten("IMPALA-LM stage 1 (5)", 8), "IMPALA-…");
+        assert_eq!(super::shorten("ab", 0), "…");
     }
 }
