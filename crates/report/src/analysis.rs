@@ -40,7 +40,9 @@ impl Smoothing {
 }
 
 /// A fiftieth of the frames shown, but at least five mean gaps between episodes of the
-/// sparsest run, so short runs with few episodes still give a curve without holes.
+/// sparsest run and twice the widest gap of any run, so that short runs with few episodes, and
+/// runs whose actors all finish their episodes at once (long fixed-length episodes), still give
+/// a curve without holes.
 pub(crate) fn default_window(span: f64, runs: &[&Run]) -> f64 {
     let fewest = runs
         .iter()
@@ -48,7 +50,13 @@ pub(crate) fn default_window(span: f64, runs: &[&Run]) -> f64 {
         .min()
         .unwrap_or(1)
         .max(1);
-    (span / 50.0).max(5.0 * span / fewest as f64)
+    let widest_gap = runs
+        .iter()
+        .flat_map(|r| r.episodes.windows(2).map(|w| w[1].0 - w[0].0))
+        .fold(0.0, f64::max);
+    (span / 50.0)
+        .max(5.0 * span / fewest as f64)
+        .max(2.0 * widest_gap)
 }
 
 /// Labels in first-appearance order.
@@ -391,6 +399,12 @@ mod tests {
         assert_eq!(default_window(1000.0, &[&sparse, &dense]), 500.0);
         // max(1e6 / 50, 5 · 1e6 / 1000) = 20 000: a fiftieth decides.
         assert_eq!(default_window(1e6, &[&dense]), 20_000.0);
+        // Bursts: 8 episodes at once every 40 000 frames → twice the 40 000 gap.
+        let bursts = (1..=40)
+            .flat_map(|b| std::iter::repeat_n((b as f64 * 40_000.0, 1.0), 8))
+            .collect();
+        let bursty = run("a", 3, None, bursts, 1.6e6);
+        assert_eq!(default_window(1.6e6, &[&bursty]), 80_000.0);
     }
 
     #[test]

@@ -49,7 +49,8 @@
 //! the longest run. At each grid point g a seed's value is [`stats::smooth`]: the mean return
 //! of the episodes that finished in the trailing window (g − w, g], w = [`ReportOptions::window`]
 //! (default: the grid's end / 50, but at least 5 mean episode gaps of the run with the fewest
-//! episodes, i.e. 5·end/n_min, so short runs have no holes). A label's mean (and [`Band`]: min–max over seeds by
+//! episodes, i.e. 5·end/n_min, and twice the widest gap between episodes, so short runs and
+//! runs whose actors finish their episodes together have no holes). A label's mean (and [`Band`]: min–max over seeds by
 //! default, or ±1 sample std) is drawn only where every seed has a value.
 //! 1. `learning_curves` (Figures 5-2, 5-3): mean and band per label, threshold dashed.
 //! 2. `seeds` (Appendix B-1, B-2): one panel per seed with every label's curve.

@@ -23,7 +23,8 @@ pub struct ReportOptions {
     /// Return threshold of the frames-to-threshold figure. Default 8 (apples per level, §5-4).
     pub threshold: f64,
     /// Smoothing window in frames; `None` = max(span / 50, 5 · span / fewest episodes of a
-    /// run), span = the frames shown (per stage for the curriculum).
+    /// run, 2 × the widest gap between episodes), span = the frames shown (per stage for the
+    /// curriculum).
     pub window: Option<f64>,
     /// Points per smoothed curve. Default 200.
     pub points: usize,

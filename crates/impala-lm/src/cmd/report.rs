@@ -18,7 +18,7 @@ pub struct Args {
     /// Return the frames-to-threshold figure measures (8 = apples per level, thesis §5-4).
     #[arg(long, default_value_t = 8.0)]
     threshold: f64,
-    /// Smoothing window in frames [default: max(1/50 of the frames shown, 5 mean episode gaps); per stage for the curriculum].
+    /// Smoothing window in frames [default: max(1/50 of the frames shown, 5 mean episode gaps, 2 × the widest gap); per stage for the curriculum].
     #[arg(long)]
     window: Option<f64>,
     /// Points per smoothed curve.
