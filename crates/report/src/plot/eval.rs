@@ -44,9 +44,12 @@ impl Figure for BoxesFigure<'_> {
             .zip(self.tasks)
         {
             let n = task.agents.len();
-            // Long agent labels would run into their neighbours: cut to the box's width
-            // (≈ 7.5 px per character at this font size).
-            let fits = (panel.dim_in_pixel().0 as f64 / n.max(1) as f64 / 7.5) as usize;
+            // Long agent labels would run into their neighbours: cut to the width of a box's
+            // slot (the plot area is the panel less the y labels and margins), at ≈ 7 px per
+            // character of this font (plotters' own estimate comes out too small here) and
+            // two characters of gap.
+            let slot = (f64::from(panel.dim_in_pixel().0) - 48.0 - 24.0) / n.max(1) as f64;
+            let fits = |t: &str| (t.chars().count() + 2) as f64 * 7.0 <= slot;
             let label_of = |x: &f64| {
                 let a = task.agents.get(x.round().max(0.0) as usize);
                 a.map(|a| shorten(&format!("{} ({})", a.agent, a.stats.n), fits))
@@ -231,21 +234,29 @@ impl Figure for TrajectoryFigure<'_> {
     }
 }
 
-/// `text` cut to at most `max` characters, the cut marked with "…".
-fn shorten(text: &str, max: usize) -> String {
-    if text.chars().count() <= max {
+/// `text`, or its longest start that `fits` with "…" marking the cut.
+fn shorten(text: &str, fits: impl Fn(&str) -> bool) -> String {
+    if fits(text) {
         return text.to_string();
     }
-    let kept: String = text.chars().take(max.saturating_sub(1)).collect();
-    format!("{kept}…")
+    let chars: Vec<char> = text.chars().collect();
+    (0..chars.len())
+        .rev()
+        .map(|n| format!("{}…", chars[..n].iter().collect::<String>()))
+        .find(|cut| fits(cut))
+        .unwrap_or_else(|| "…".into())
 }
 
 #[cfg(test)]
 mod tests {
     #[test]
     fn long_labels_are_cut_and_marked() {
-        assert_eq!(super::shorten("random (5)", 10), "random (5)");
-        assert_eq!(super::shorten("IMPALA-LM stage 1 (5)", 8), "IMPALA-…");
-        assert_eq!(super::shorten("ab", 0), "…");
+        let at_most = |n: usize| move |t: &str| t.chars().count() <= n;
+        assert_eq!(super::shorten("random (5)", at_most(10)), "random (5)");
+        assert_eq!(
+            super::shorten("IMPALA-LM stage 1 (5)", at_most(8)),
+            "IMPALA-…"
+        );
+        assert_eq!(super::shorten("ab", at_most(0)), "…");
     }
 }
