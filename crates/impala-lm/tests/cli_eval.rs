@@ -2,38 +2,35 @@
 //! network, a few episodes).
 
 use std::path::Path;
-use std::process::Command;
+use std::process::Output;
 
 use report::schema::{EvalFile, ExperimentFile};
 
-fn bin() -> Command {
-    Command::new(env!("CARGO_BIN_EXE_impala-lm"))
-}
+mod common;
+use common::{bin, TINY_SET as TINY};
 
 fn read_eval(path: &Path) -> EvalFile {
     serde_json::from_str(&std::fs::read_to_string(path).unwrap()).unwrap()
 }
 
-/// Shared settings of a tiny training run: 2 actors, B = 2, T = 4 → 32 frames per update.
-const TINY: &[&str] = &[
-    "--set",
-    "net.size=tiny",
-    "--set",
-    "actors=2",
-    "--set",
-    "threads.actor_groups=1",
-    "--set",
-    "threads.env=1",
-    "--set",
-    "threads.learner=1",
-    "--set",
-    "threads.inference=1",
-    "--set",
-    "hyper.batch_size=2",
-    "--set",
-    "hyper.unroll_length=4",
-    "--no-progress",
-];
+/// `impala-lm experiment NAME` with one seed of 64 frames per run into `root`.
+fn experiment(name: &str, root: &Path, extra: &[&str]) -> Output {
+    bin()
+        .args([
+            "experiment",
+            name,
+            "--seeds",
+            "1",
+            "--frames",
+            "64",
+            "--out",
+        ])
+        .arg(root)
+        .args(TINY)
+        .args(extra)
+        .output()
+        .unwrap()
+}
 
 #[test]
 fn frontier_eval_writes_the_file_and_prints_the_table() {
@@ -108,25 +105,8 @@ fn bad_eval_flags_are_explained() {
 fn experiment_trains_resumes_and_its_checkpoint_plays() {
     let dir = tempfile::tempdir().unwrap();
     let root = dir.path().join("exp");
-    let run = |extra: &[&str]| {
-        bin()
-            .args([
-                "experiment",
-                "weights",
-                "--seeds",
-                "1",
-                "--frames",
-                "64",
-                "--task",
-                "smoke",
-                "--out",
-            ])
-            .arg(&root)
-            .args(TINY)
-            .args(extra)
-            .output()
-            .unwrap()
-    };
+    let run =
+        |extra: &[&str]| experiment("weights", &root, &[&["--task", "smoke"], extra].concat());
     let o = run(&[]);
     let err = String::from_utf8_lossy(&o.stderr);
     assert!(o.status.success(), "{err}");
@@ -181,23 +161,7 @@ fn experiment_trains_resumes_and_its_checkpoint_plays() {
 fn curriculum_experiment_runs_four_stages_per_seed() {
     let dir = tempfile::tempdir().unwrap();
     let root = dir.path().join("cur");
-    let run = |extra: &[&str]| {
-        bin()
-            .args([
-                "experiment",
-                "curriculum",
-                "--seeds",
-                "1",
-                "--frames",
-                "64",
-                "--out",
-            ])
-            .arg(&root)
-            .args(TINY)
-            .args(extra)
-            .output()
-            .unwrap()
-    };
+    let run = |extra: &[&str]| experiment("curriculum", &root, extra);
     let o = run(&[]);
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     let file: ExperimentFile =

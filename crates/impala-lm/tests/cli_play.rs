@@ -12,6 +12,8 @@ use std::path::{Path, PathBuf};
 use std::process::{Child, Command, Stdio};
 use std::time::{Duration, Instant};
 
+mod common;
+
 const CHROMIUM: &str = "/usr/bin/chromium";
 
 /// A corridor with the four apple cells straight ahead of the spawn (which faces east):
@@ -198,32 +200,11 @@ fn a_checkpoint_plays_in_the_browser_beside_its_predictions() {
     require_tools(&browser_test_dir());
     let tmp = tempfile::tempdir().unwrap();
     let run = tmp.path().join("run");
-    let tiny = [
-        "--task",
-        "smoke",
-        "--aux",
-        "pose,map,consistency,reward",
-        "--actors",
-        "2",
-        "--actor-groups",
-        "1",
-        "--env-threads",
-        "1",
-        "--learner-threads",
-        "1",
-        "--set",
-        "net.size=tiny",
-        "--set",
-        "hyper.batch_size=2",
-        "--set",
-        "hyper.unroll_length=4",
-        "--frames",
-        "32",
-        "--no-progress",
-    ];
-    let o = Command::new(env!("CARGO_BIN_EXE_impala-lm"))
+    let mut tiny = common::TINY_TRAIN.to_vec();
+    tiny.extend(["--aux", "pose,map,consistency,reward", "--frames", "32"]);
+    let o = common::bin()
         .arg("train")
-        .args(tiny)
+        .args(&tiny)
         .arg("--out")
         .arg(&run)
         .output()

@@ -5,30 +5,8 @@ use std::path::Path;
 use std::process::{Command, Stdio};
 use std::time::{Duration, Instant};
 
-fn bin() -> Command {
-    Command::new(env!("CARGO_BIN_EXE_impala-lm"))
-}
-
-/// Flags of a tiny run: 2 actors, B = 2, T = 4 → 32 frames per update.
-const TINY: &[&str] = &[
-    "--task",
-    "smoke",
-    "--actors",
-    "2",
-    "--actor-groups",
-    "1",
-    "--env-threads",
-    "1",
-    "--learner-threads",
-    "1",
-    "--set",
-    "net.size=tiny",
-    "--set",
-    "hyper.batch_size=2",
-    "--set",
-    "hyper.unroll_length=4",
-    "--no-progress",
-];
+mod common;
+use common::{bin, TINY_TRAIN as TINY};
 
 fn checkpoints(out: &Path) -> Vec<String> {
     let mut names: Vec<String> = std::fs::read_dir(out.join("checkpoints"))
@@ -183,13 +161,16 @@ fn curriculum_runs_four_stages_each_from_the_previous_network() {
         .filter(|f| *f != "--task" && *f != "smoke")
         .collect();
     flags.extend(["--frames-scale", "1e-9"]);
-    let o = bin()
-        .arg("curriculum")
-        .args(&flags)
-        .arg("--out")
-        .arg(&root)
-        .output()
-        .unwrap();
+    let curriculum = || {
+        bin()
+            .arg("curriculum")
+            .args(&flags)
+            .arg("--out")
+            .arg(&root)
+            .output()
+            .unwrap()
+    };
+    let o = curriculum();
     let err = String::from_utf8_lossy(&o.stderr);
     assert!(o.status.success(), "{err}");
     for k in 1..=4 {
@@ -207,13 +188,7 @@ fn curriculum_runs_four_stages_each_from_the_previous_network() {
             .unwrap();
     assert_eq!(exp["runs"].as_array().unwrap().len(), 4);
     // Again: every stage is already finished.
-    let o = bin()
-        .arg("curriculum")
-        .args(&flags)
-        .arg("--out")
-        .arg(&root)
-        .output()
-        .unwrap();
+    let o = curriculum();
     let err = String::from_utf8_lossy(&o.stderr);
     assert!(o.status.success(), "{err}");
     assert_eq!(err.matches(": already finished").count(), 4, "{err}");
