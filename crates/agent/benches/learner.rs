@@ -63,20 +63,31 @@ fn cpu_seconds() -> f64 {
     (tick(11) + tick(12)) / 100.0
 }
 
+/// The thesis network in one layout, seeded, with a fixed random batch.
+fn seeded_learner(
+    channels_last: bool,
+    bf16: bool,
+    device: Device,
+) -> Result<(Learner, Batch), agent::AgentError> {
+    let cfg = AgentConfig {
+        channels_last,
+        bf16,
+        ..AgentConfig::default()
+    };
+    tch::manual_seed(0);
+    let learner = Learner::new(&cfg, device)?;
+    let b = batch(&cfg, &learner, device);
+    Ok((learner, b))
+}
+
 /// Where a learner step's time goes, per layout (AGENT_BENCH_BREAKDOWN=1): encoder forward,
 /// encoder forward + backward, whole-network unroll forward, losses + backward.
 fn breakdown(device: Device, reps: usize) -> Result<(), agent::AgentError> {
     println!("| layout | encoder fwd | encoder fwd+bwd | unroll fwd | losses+bwd | (wall s / process CPU s, mean of {reps}) |");
     println!("|---|---|---|---|---|---|");
     for (name, channels_last, bf16) in layouts() {
-        let cfg = AgentConfig {
-            channels_last,
-            bf16,
-            ..AgentConfig::default()
-        };
-        tch::manual_seed(0);
-        let learner = Learner::new(&cfg, device)?;
-        let b = batch(&cfg, &learner, device);
+        let (learner, b) = seeded_learner(channels_last, bf16, device)?;
+        let cfg = learner.config().clone();
         let net = learner.network();
         let obs = b.obs.reshape([T1 * B, cfg.obs_height, cfg.obs_width, 3]);
         let time = |f: &dyn Fn()| {
@@ -148,14 +159,8 @@ fn main() -> Result<(), agent::AgentError> {
     println!("| layout | learner step, wall s (median) | learner step, process CPU s (mean) | inference B=1, wall ms | inference B=20, wall ms |");
     println!("|---|---|---|---|---|");
     for (name, channels_last, bf16) in layouts() {
-        let cfg = AgentConfig {
-            channels_last,
-            bf16,
-            ..AgentConfig::default()
-        };
-        tch::manual_seed(0);
-        let mut learner = Learner::new(&cfg, device)?;
-        let b = batch(&cfg, &learner, device);
+        let (mut learner, b) = seeded_learner(channels_last, bf16, device)?;
+        let cfg = learner.config().clone();
         learner.update(&b, 1e-4)?; // warm-up (oneDNN primitive creation)
         let mut times = Vec::new();
         let cpu0 = cpu_seconds();
