@@ -104,6 +104,37 @@ impl Default for Weighting {
     }
 }
 
+/// How the auxiliary terms (means over the N = T·B samples of a batch, eq. 4-1…4-4) are scaled
+/// against the IMPALA terms (sums over the N samples when `sum_losses`). The factor multiplies
+/// each auxiliary term before its weight λ_i or e^{−β_i}.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum AuxScale {
+    /// Factor 1: the means as the thesis writes them. A sample's auxiliary share against its RL
+    /// share is then 1/N, so it changes with B·T (1/1600 at 16 × 100, 1/160 at 8 × 20).
+    #[default]
+    Mean,
+    /// Factor N / 1600: the per-sample balance the thesis had at its 16 × 100 batch, at any B·T
+    /// (identical to `Mean` at 16 × 100).
+    Thesis,
+    /// Factor N: auxiliary terms summed over the batch like the RL terms (per-sample weight 1).
+    Sum,
+}
+
+/// Samples per batch of the thesis's Table 5-4 (B = 16, T = 100), the reference of
+/// [`AuxScale::Thesis`].
+pub const THESIS_BATCH_SAMPLES: f64 = 1600.0;
+
+impl AuxScale {
+    /// The factor applied to an auxiliary mean over `samples` = T·B samples.
+    pub fn factor(self, samples: i64) -> f64 {
+        match self {
+            AuxScale::Mean => 1.0,
+            AuxScale::Thesis => samples as f64 / THESIS_BATCH_SAMPLES,
+            AuxScale::Sum => samples as f64,
+        }
+    }
+}
+
 /// Reward clipping of the V-trace rewards and the reward input (AGENT_SPEC §5.4).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum RewardClipping {
@@ -161,6 +192,14 @@ pub struct AgentConfig {
     pub aux: AuxSet,
     /// Auxiliary weighting, default learned (4-9).
     pub weighting: Weighting,
+    /// Scale of the auxiliary terms against the IMPALA terms; default `Mean` (as written).
+    pub aux_scale: AuxScale,
+    /// With learned weighting: also learn α on L_IMPALA (eq. 4-9 as written, default). `false`
+    /// keeps L_IMPALA at weight 1 and learns only the β_i. Without auxiliary tasks there is no α
+    /// in either case: plain IMPALA optimises eq. (4-5).
+    pub learn_alpha: bool,
+    /// Learning rate of α and β_i as a multiple of the network's (annealed together); default 1.
+    pub loss_weights_lr_scale: f64,
     /// Number of discrete actions (6, thesis Table 5-3).
     pub num_actions: i64,
     /// Observation height in pixels (72).
@@ -196,7 +235,7 @@ pub struct AgentConfig {
     /// Optional global-norm gradient clipping; `None` (scalable_agent has none).
     pub grad_clip_norm: Option<f64>,
     /// `true`: IMPALA terms are sums over time and batch (scalable_agent); `false`: means.
-    /// Auxiliary terms are always means over samples (1/N in eq. 4-1…4-4).
+    /// Auxiliary terms are means over samples (1/N in eq. 4-1…4-4), times [`AuxScale::factor`].
     pub sum_losses: bool,
     /// Channels-last memory layout for the convolution stack (faster with oneDNN on CPU).
     pub channels_last: bool,
@@ -212,6 +251,9 @@ impl Default for AgentConfig {
         AgentConfig {
             aux: AuxSet::all(),
             weighting: Weighting::Learned,
+            aux_scale: AuxScale::Mean,
+            learn_alpha: true,
+            loss_weights_lr_scale: 1.0,
             num_actions: 6,
             obs_height: 72,
             obs_width: 96,
@@ -332,6 +374,12 @@ impl AgentConfig {
             "rmsprop_momentum",
             self.rmsprop_momentum,
             "[0, 1)",
+        )?;
+        check(
+            self.loss_weights_lr_scale.is_finite() && self.loss_weights_lr_scale >= 0.0,
+            "loss_weights_lr_scale",
+            self.loss_weights_lr_scale,
+            "finite, >= 0",
         )?;
         if let Some(c) = self.grad_clip_norm {
             check(

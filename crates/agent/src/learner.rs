@@ -128,6 +128,10 @@ pub struct LossTerms {
     pub total: Tensor,
     /// Mean policy entropy (logging).
     pub mean_entropy: Tensor,
+    /// Factor each auxiliary mean was multiplied by in `total` ([`crate::AuxScale`]).
+    pub aux_scale: f64,
+    /// Baseline V(x_s) [T, B].
+    pub values: Tensor,
     /// V-trace targets of this batch.
     pub vtrace: VTraceReturns,
 }
@@ -171,6 +175,14 @@ pub struct UpdateReport {
     pub grad_norm: f64,
     /// Mean V-trace target v_s.
     pub mean_vs: f64,
+    /// Explained variance of the baseline, 1 − Var(v_s − V) / Var(v_s).
+    pub explained_variance: f64,
+    /// Mean |ρ_s (r_s + γ v_{s+1} − V(x_s))|, the policy-gradient advantage.
+    pub mean_abs_advantage: f64,
+    /// Factor of the auxiliary means in the total ([`crate::AuxScale`]).
+    pub aux_scale: f64,
+    /// (term, ‖∂ weighted term / ∂ encoder‖) when the update was diagnosed, else empty.
+    pub encoder_grad_norms: Vec<(String, f64)>,
     /// Number of updates applied so far, including this one.
     pub updates: u64,
 }
@@ -211,8 +223,22 @@ impl UpdateReport {
         m.push(("losses/mean_entropy".into(), self.mean_entropy));
         m.push(("losses/grad_norm".into(), self.grad_norm));
         m.push(("losses/mean_vs".into(), self.mean_vs));
+        m.push(("losses/explained_variance".into(), self.explained_variance));
+        m.push(("losses/mean_abs_advantage".into(), self.mean_abs_advantage));
+        m.push(("weights/aux_scale".into(), self.aux_scale));
+        for (term, norm) in &self.encoder_grad_norms {
+            m.push((format!("grad_encoder/{term}"), *norm));
+        }
         m
     }
+}
+
+/// 1 − Var(target − prediction) / Var(target) over all elements (NaN when Var(target) = 0).
+fn explained_variance(target: &Tensor, prediction: &Tensor) -> f64 {
+    let t = target.detach().to_kind(Kind::Double);
+    let residual = &t - prediction.detach().to_kind(Kind::Double);
+    let var_t = val(&t.var(false));
+    1.0 - val(&residual.var(false)) / var_t
 }
 
 /// Linearly annealed learning rate, `base · (1 − min(frames, total)/total)` (AGENT_SPEC §5.9,
@@ -275,15 +301,17 @@ impl Learner {
         vs.set_kind(kind);
         let net = Network::new(&vs.root(), cfg)?;
         let root = vs.root() / "loss_weights";
-        let (alpha, betas) = match cfg.weighting {
-            Weighting::Learned => (
-                Some(root.zeros("alpha", &[])),
-                AuxTerm::enabled(cfg)
-                    .into_iter()
-                    .map(|t| (t, root.zeros(&format!("beta_{}", t.name()), &[])))
-                    .collect(),
-            ),
-            Weighting::Fixed(_) => (None, Vec::new()),
+        // Plain IMPALA optimises eq. (4-5): with no auxiliary term there is nothing to weight.
+        let terms = AuxTerm::enabled(cfg);
+        let learned = cfg.weighting == Weighting::Learned && !terms.is_empty();
+        let alpha = (learned && cfg.learn_alpha).then(|| root.zeros("alpha", &[]));
+        let betas = if learned {
+            terms
+                .into_iter()
+                .map(|t| (t, root.zeros(&format!("beta_{}", t.name()), &[])))
+                .collect()
+        } else {
+            Vec::new()
         };
         let mut named: Vec<(String, Tensor)> = vs
             .variables()
@@ -291,12 +319,13 @@ impl Learner {
             .filter(|(_, t)| t.requires_grad())
             .collect();
         named.sort_by(|a, b| a.0.cmp(&b.0));
-        let opt = RmsProp::new(
+        let mut opt = RmsProp::new(
             named,
             cfg.rmsprop_decay,
             cfg.rmsprop_epsilon,
             cfg.rmsprop_momentum,
         );
+        opt.scale_lr("loss_weights.", cfg.loss_weights_lr_scale);
         Ok(Learner {
             cfg: cfg.clone(),
             vs,
@@ -462,31 +491,26 @@ impl Learner {
             aux.push((term, l));
         }
 
-        let total = match (&cfg.weighting, &self.alpha) {
-            (Weighting::Learned, Some(alpha)) => {
-                let pairs: Vec<(&Tensor, &Tensor)> = aux
+        // Each auxiliary mean enters the total times the configured scale (AuxScale).
+        let scale = cfg.aux_scale.factor(t * b);
+        let scaled: Vec<(AuxTerm, Tensor)> = aux.iter().map(|(term, l)| (*term, l * scale)).collect();
+        let total = match &cfg.weighting {
+            Weighting::Learned => {
+                let pairs: Vec<(&Tensor, &Tensor)> = scaled
                     .iter()
-                    .map(|(term, l)| {
-                        let beta = &self
-                            .betas
-                            .iter()
-                            .find(|(bt, _)| bt == term)
-                            .expect("one β per enabled term")
-                            .1;
-                        (beta, l)
-                    })
+                    .map(|(term, l)| (self.beta(*term), l))
                     .collect();
-                losses::learned_weighting(&impala, alpha, &pairs) // (4-9)
+                match &self.alpha {
+                    Some(alpha) => losses::learned_weighting(&impala, alpha, &pairs), // (4-9)
+                    None => losses::learned_aux_weighting(&impala, &pairs),
+                }
             }
-            (Weighting::Fixed(lambdas), _) => {
-                let pairs: Vec<(f64, &Tensor)> = aux
+            Weighting::Fixed(lambdas) => {
+                let pairs: Vec<(f64, &Tensor)> = scaled
                     .iter()
                     .map(|(term, l)| (term.lambda(lambdas), l))
                     .collect();
                 losses::fixed_weighting(&impala, &pairs) // (4-8)
-            }
-            (Weighting::Learned, None) => {
-                unreachable!("alpha exists whenever the weighting is learned")
             }
         };
         let mean_entropy = tch::no_grad(|| losses::mean_entropy(&target_logits));
@@ -498,8 +522,65 @@ impl Learner {
             aux,
             total,
             mean_entropy,
+            aux_scale: scale,
+            values,
             vtrace,
         })
+    }
+
+    fn beta(&self, term: AuxTerm) -> &Tensor {
+        &self
+            .betas
+            .iter()
+            .find(|(t, _)| *t == term)
+            .expect("one β per enabled term")
+            .1
+    }
+
+    /// The weight each term carries in the total, as plain numbers: (name, term, weight).
+    /// IMPALA terms: λ · e^{−α} (or λ); auxiliary terms: scale · e^{−β_i} (or scale · λ_i).
+    fn weighted_terms<'a>(&self, terms: &'a LossTerms) -> Vec<(String, &'a Tensor, f64)> {
+        let cfg = &self.cfg;
+        let base = self.alpha.as_ref().map_or(1.0, |a| (-val(a)).exp());
+        let mut out = vec![
+            ("policy".to_string(), &terms.policy, cfg.policy_cost * base),
+            ("baseline".to_string(), &terms.baseline, cfg.baseline_cost * base),
+            ("entropy".to_string(), &terms.entropy, cfg.entropy_cost * base),
+        ];
+        for (term, l) in &terms.aux {
+            let w = match &cfg.weighting {
+                Weighting::Learned => (-val(self.beta(*term))).exp(),
+                Weighting::Fixed(lambdas) => term.lambda(lambdas),
+            };
+            out.push((term.name().to_string(), l, terms.aux_scale * w));
+        }
+        out
+    }
+
+    /// Gradient norm of each weighted term on the shared encoder's parameters (`encoder.*`):
+    /// which loss drives the representation. One extra backward pass per term; the graph is
+    /// kept for the update's own backward.
+    fn encoder_grad_norms(&self, terms: &LossTerms) -> Vec<(String, f64)> {
+        let params: Vec<Tensor> = self
+            .vs
+            .variables()
+            .into_iter()
+            .filter(|(name, t)| name.starts_with("encoder.") && t.requires_grad())
+            .map(|(_, t)| t)
+            .collect();
+        self.weighted_terms(terms)
+            .into_iter()
+            .filter(|(_, l, w)| *w != 0.0 && l.requires_grad())
+            .map(|(name, l, w)| {
+                let grads = Tensor::run_backward(&[l], &params, true, false);
+                let sq: f64 = grads
+                    .iter()
+                    .filter(|g| g.defined())
+                    .map(|g| val(&g.to_kind(Kind::Double).square().sum(Kind::Double)))
+                    .sum();
+                (name, w.abs() * sq.sqrt())
+            })
+            .collect()
     }
 
     /// One learner update at `learning_rate`. A non-finite loss or gradient norm is an error
@@ -508,6 +589,17 @@ impl Learner {
         &mut self,
         batch: &Batch,
         learning_rate: f64,
+    ) -> Result<UpdateReport, AgentError> {
+        self.update_diagnosed(batch, learning_rate, false)
+    }
+
+    /// [`Learner::update`]; with `diagnose`, the report also carries each term's gradient norm
+    /// on the shared encoder ([`UpdateReport::encoder_grad_norms`]), at one backward per term.
+    pub fn update_diagnosed(
+        &mut self,
+        batch: &Batch,
+        learning_rate: f64,
+        diagnose: bool,
     ) -> Result<UpdateReport, AgentError> {
         if !(learning_rate.is_finite() && learning_rate >= 0.0) {
             return Err(AgentError::Value {
@@ -523,6 +615,11 @@ impl Learner {
                 value: total,
             });
         }
+        let encoder_grad_norms = if diagnose {
+            self.encoder_grad_norms(&terms)
+        } else {
+            Vec::new()
+        };
         let mut params = self.vs.trainable_variables();
         for p in params.iter_mut() {
             p.zero_grad();
@@ -599,6 +696,10 @@ impl Learner {
             mean_entropy: val(&terms.mean_entropy),
             grad_norm,
             mean_vs: val(&terms.vtrace.vs.mean(Kind::Double)),
+            explained_variance: explained_variance(&terms.vtrace.vs, &terms.values),
+            mean_abs_advantage: val(&terms.vtrace.pg_advantages.abs().mean(Kind::Double)),
+            aux_scale: terms.aux_scale,
+            encoder_grad_norms,
             updates: self.updates,
         })
     }

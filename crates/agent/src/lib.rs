@@ -67,7 +67,10 @@ mod vtrace;
 #[cfg(test)]
 mod tests;
 
-pub use config::{AgentConfig, AuxLambdas, AuxSet, NetSizes, RewardClipping, Weighting};
+pub use config::{
+    AgentConfig, AuxLambdas, AuxScale, AuxSet, NetSizes, RewardClipping, Weighting,
+    THESIS_BATCH_SAMPLES,
+};
 pub use cuda::cuda_device;
 pub use learner::{
     load_network, lr_at, AuxTerm, Batch, Learner, LossTerms, UpdateReport, POSITION_SCALE,

@@ -104,9 +104,15 @@ pub fn fixed_weighting(base: &Tensor, aux: &[(f64, &Tensor)]) -> Tensor {
 /// Learned weighting (4-9): `L_base e^{−α} + α + Σ_i (L_i e^{−β_i} + β_i)` with α, β_i
 /// trainable log-variances (scalars). `aux`: pairs (β_i, L_i).
 pub fn learned_weighting(base: &Tensor, alpha: &Tensor, aux: &[(&Tensor, &Tensor)]) -> Tensor {
-    let first = base * (-alpha).exp() + alpha;
-    aux.iter()
-        .fold(first, |acc, (beta, l)| acc + *l * (-*beta).exp() + *beta)
+    learned_aux_weighting(&(base * (-alpha).exp() + alpha), aux)
+}
+
+/// (4-9) with L_base at weight 1: `L_base + Σ_i (L_i e^{−β_i} + β_i)` (`learn_alpha = false`;
+/// with no auxiliary pair this is eq. 4-5 alone, plain IMPALA).
+pub fn learned_aux_weighting(base: &Tensor, aux: &[(&Tensor, &Tensor)]) -> Tensor {
+    aux.iter().fold(base.shallow_clone(), |acc, (beta, l)| {
+        acc + *l * (-*beta).exp() + *beta
+    })
 }
 
 #[cfg(test)]

@@ -9,6 +9,9 @@ use tch::Tensor;
 pub struct RmsProp {
     /// (name, parameter, ms slot, momentum slot)
     slots: Vec<(String, Tensor, Tensor, Tensor)>,
+    /// (name prefix, learning-rate factor): a parameter whose name starts with the prefix steps
+    /// at `lr × factor` (the loss weights' own learning rate).
+    lr_scales: Vec<(String, f64)>,
     decay: f64,
     epsilon: f64,
     momentum: f64,
@@ -27,22 +30,38 @@ impl RmsProp {
             .collect();
         RmsProp {
             slots,
+            lr_scales: Vec::new(),
             decay,
             epsilon,
             momentum,
         }
     }
 
+    /// Parameters named `prefix…` step at `factor ×` the learning rate from now on.
+    pub fn scale_lr(&mut self, prefix: &str, factor: f64) {
+        self.lr_scales.push((prefix.to_string(), factor));
+    }
+
+    fn lr_factor(&self, name: &str) -> f64 {
+        self.lr_scales
+            .iter()
+            .filter(|(prefix, _)| name.starts_with(prefix.as_str()))
+            .map(|(_, f)| *f)
+            .product()
+    }
+
     /// One update with the gradients currently stored in the parameters (`.grad()`):
     /// ms ← ρ·ms + (1−ρ)·g²; mom ← μ·mom + lr·g/√(ms + ε); θ ← θ − mom (μ = 0: plain RMSProp).
     /// Parameters without a gradient are left untouched.
     pub fn step(&mut self, lr: f64) {
+        let factors: Vec<f64> = self.slots.iter().map(|s| self.lr_factor(&s.0)).collect();
         tch::no_grad(|| {
-            for (_, p, ms, mom) in self.slots.iter_mut() {
+            for ((_, p, ms, mom), factor) in self.slots.iter_mut().zip(factors) {
                 let g = p.grad();
                 if !g.defined() {
                     continue;
                 }
+                let lr = lr * factor;
                 let _ = ms.g_mul_scalar_(self.decay);
                 let _ = ms.g_add_(&(g.square() * (1.0 - self.decay)));
                 let update = &g * lr / (&*ms + self.epsilon).sqrt();
@@ -107,6 +126,24 @@ mod tests {
         }
         let ms_t: Vec<f64> = Vec::try_from(&opt.state()[0].1).unwrap();
         assert!((ms_t[0] - ms[0]).abs() < 1e-14);
+    }
+
+    #[test]
+    fn scaled_prefix_steps_at_its_own_rate() {
+        let a = Tensor::from_slice(&[1.0f64]).set_requires_grad(true);
+        let b = Tensor::from_slice(&[1.0f64]).set_requires_grad(true);
+        let named = vec![
+            ("loss_weights.alpha".into(), a.shallow_clone()),
+            ("net.w".into(), b.shallow_clone()),
+        ];
+        let mut opt = RmsProp::new(named, 0.99, 0.1, 0.0);
+        opt.scale_lr("loss_weights.", 10.0);
+        (&a + &b).sum(Kind::Double).backward(); // g = 1 for both
+        opt.step(0.01);
+        let step = |t: &Tensor| 1.0 - f64::try_from(&t.detach()).unwrap();
+        let plain = 0.01 / (0.99 + 0.01 + 0.1f64).sqrt();
+        assert!((step(&b) - plain).abs() < 1e-14);
+        assert!((step(&a) - 10.0 * plain).abs() < 1e-13);
     }
 
     #[test]

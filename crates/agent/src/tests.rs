@@ -726,7 +726,9 @@ fn every_auxiliary_combination_builds_and_trains() {
             assert_eq!(r.weights.len(), terms.len(), "{aux:?}");
             assert_eq!(r.map_loss.is_some(), aux.map);
             assert_eq!(r.consistency_loss.is_some(), aux.consistency);
-            assert_eq!(r.alpha.is_some(), matches!(weighting, Weighting::Learned));
+            // α only where there is something to weight: plain IMPALA is eq. (4-5).
+            let learned = matches!(weighting, Weighting::Learned);
+            assert_eq!(r.alpha.is_some(), learned && aux.any(), "{aux:?}");
             assert!(r.total_loss.is_finite());
         }
     }
@@ -814,4 +816,107 @@ fn actor_learner_loop_learns_a_bandit() {
     let p1 = prob_good(&learner, &state);
     // Measured: 0.23 → 0.70; with the policy-loss sign flipped it fell to 0.08 (40 updates).
     assert!(p1 > 0.5 && p1 > p0 + 0.3, "π(good action): {p0} → {p1}");
+}
+
+#[test]
+fn plain_impala_has_no_alpha_and_optimises_eq_4_5() {
+    let _rng = exclusive();
+    let cfg = tiny_cfg(AuxSet::none(), Weighting::Learned);
+    let learner = tiny_learner(&cfg, 11);
+    let names: Vec<String> = learner.var_store().variables().into_keys().collect();
+    assert!(
+        !names.iter().any(|n| n.starts_with("loss_weights")),
+        "IMPALA builds no loss weight: {names:?}"
+    );
+    let b = batch(&cfg, 12, learner.network());
+    let terms = learner.losses(&b).unwrap();
+    // (4-5): λ_π L_π + λ_V L_V + λ_H L_H, nothing else.
+    let eq_4_5 = &terms.policy * cfg.policy_cost
+        + &terms.baseline * cfg.baseline_cost
+        + &terms.entropy * cfg.entropy_cost;
+    assert!((value(&terms.total) - value(&eq_4_5)).abs() < 1e-12);
+    let mut learner = learner;
+    let r = learner.update(&b, 0.01).unwrap();
+    assert_eq!((r.alpha, r.betas.len(), r.weight_impala), (None, 0, 1.0));
+}
+
+#[test]
+fn alpha_gradient_is_positive_for_a_negative_base_loss() {
+    // ∂/∂α (L e^{−α} + α) = 1 − L e^{−α} > 0 for every α when L < 0: α has no lower bound in
+    // eq. (4-9) as written once the RL loss is negative (the thesis-mode hazard).
+    let base = Tensor::from_slice(&[-3.0f64]).squeeze();
+    for a in [-5.0f64, 0.0, 5.0] {
+        let alpha = Tensor::from_slice(&[a]).squeeze().set_requires_grad(true);
+        losses::learned_weighting(&base, &alpha, &[]).backward();
+        let g = value(&alpha.grad());
+        assert!((g - (1.0 + 3.0 * (-a).exp())).abs() < 1e-9 && g > 0.0, "α = {a}: {g}");
+    }
+}
+
+#[test]
+fn learned_weights_without_alpha_keep_the_rl_loss_at_weight_one() {
+    let _rng = exclusive();
+    let mut cfg = tiny_cfg(AuxSet::all(), Weighting::Learned);
+    cfg.learn_alpha = false;
+    let learner = tiny_learner(&cfg, 13);
+    let b = batch(&cfg, 14, learner.network());
+    let terms = learner.losses(&b).unwrap();
+    // β_i = 0 at the start: total = L_IMPALA + Σ L_i.
+    let aux: f64 = terms.aux.iter().map(|(_, l)| value(l)).sum();
+    assert!((value(&terms.total) - value(&terms.impala) - aux).abs() < 1e-9);
+    assert!(!learner
+        .var_store()
+        .variables()
+        .contains_key("loss_weights.alpha"));
+}
+
+#[test]
+fn thesis_aux_scale_keeps_the_per_sample_weight_at_any_batch_shape() {
+    // Per sample, an auxiliary mean times the factor weighs factor / (T·B) against a summed
+    // RL term's 1: the same at 8 × 20 as at the thesis's 16 × 100.
+    let per_sample = |scale: AuxScale, t: i64, b: i64| scale.factor(t * b) / (t * b) as f64;
+    let thesis = per_sample(AuxScale::Thesis, 100, 16);
+    assert!((thesis - 1.0 / 1600.0).abs() < 1e-15);
+    assert!((per_sample(AuxScale::Thesis, 20, 8) - thesis).abs() < 1e-15);
+    assert_eq!(AuxScale::Thesis.factor(1600), AuxScale::Mean.factor(1600));
+    // As written (means), the balance moves with the batch: 10× more aux weight at 8 × 20.
+    assert!((per_sample(AuxScale::Mean, 20, 8) / per_sample(AuxScale::Mean, 100, 16) - 10.0).abs() < 1e-9);
+    assert_eq!(per_sample(AuxScale::Sum, 20, 8), 1.0);
+}
+
+#[test]
+fn aux_scale_multiplies_the_auxiliary_terms_in_the_total() {
+    let _rng = exclusive();
+    let fixed = Weighting::Fixed(AuxLambdas::default());
+    let mut cfg = tiny_cfg(AuxSet::all(), fixed);
+    let mean = tiny_learner(&cfg, 15);
+    let b = batch(&cfg, 16, mean.network());
+    let t_mean = mean.losses(&b).unwrap();
+    cfg.aux_scale = AuxScale::Sum;
+    let sum = tiny_learner(&cfg, 15);
+    let t_sum = sum.losses(&b).unwrap();
+    let n = ((T1 - 1) * B) as f64;
+    let aux: f64 = t_mean.aux.iter().map(|(_, l)| value(l)).sum();
+    assert!((value(&t_mean.total) - value(&t_mean.impala) - aux).abs() < 1e-9);
+    assert!((value(&t_sum.total) - value(&t_sum.impala) - n * aux).abs() < 1e-8);
+}
+
+#[test]
+fn diagnosed_update_reports_each_terms_encoder_gradient() {
+    let _rng = exclusive();
+    let cfg = tiny_cfg(AuxSet::all(), Weighting::Learned);
+    let mut learner = tiny_learner(&cfg, 17);
+    let b = batch(&cfg, 18, learner.network());
+    let plain = learner.update(&b, 0.0).unwrap();
+    assert!(plain.encoder_grad_norms.is_empty());
+    let r = learner.update_diagnosed(&b, 0.0, true).unwrap();
+    let names: Vec<&str> = r.encoder_grad_norms.iter().map(|(n, _)| n.as_str()).collect();
+    assert_eq!(
+        names,
+        ["policy", "baseline", "entropy", "position", "yaw", "consistency", "map", "reward"]
+    );
+    assert!(r.encoder_grad_norms.iter().all(|(_, g)| g.is_finite() && *g > 0.0));
+    // The diagnosis does not change the update: same loss at lr 0 twice.
+    assert!((r.total_loss - plain.total_loss).abs() < 1e-9);
+    assert!(r.explained_variance.is_finite() && r.mean_abs_advantage > 0.0);
 }

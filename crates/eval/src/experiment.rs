@@ -14,7 +14,7 @@ use std::str::FromStr;
 use std::sync::atomic::{AtomicUsize, Ordering};
 use std::sync::Mutex;
 
-use impala::config::{Aux, Variant, Weights};
+use impala::config::{Aux, AuxScale, Variant, Weights};
 use impala::curriculum::{run_curriculum, CurriculumOptions, STAGES};
 use impala::output::{atomic_write, RunDir, Summary};
 use impala::run::{train, TrainOptions};
@@ -33,14 +33,19 @@ pub enum ExperimentName {
     Ablation,
     /// §5-5: the four-stage curriculum, pose + map, learned weights.
     Curriculum,
+    /// The supervised check: RL loss off, only the auxiliary heads (pose, map, reward) and the
+    /// encoder learn, once with auxiliary means and once with sums; `report` draws each
+    /// head's loss against its marginal.
+    AuxCheck,
 }
 
 impl ExperimentName {
     /// Every experiment.
-    pub const ALL: [ExperimentName; 3] = [
+    pub const ALL: [ExperimentName; 4] = [
         ExperimentName::Weights,
         ExperimentName::Ablation,
         ExperimentName::Curriculum,
+        ExperimentName::AuxCheck,
     ];
 
     /// The name on the command line and in `experiment.json`.
@@ -49,6 +54,7 @@ impl ExperimentName {
             ExperimentName::Weights => "weights",
             ExperimentName::Ablation => "ablation",
             ExperimentName::Curriculum => "curriculum",
+            ExperimentName::AuxCheck => "aux-check",
         }
     }
 }
@@ -62,7 +68,7 @@ impl FromStr for ExperimentName {
             .ok_or_else(|| EvalError::Invalid {
                 what: "experiment",
                 value: s.into(),
-                fix: "use one of weights, ablation, curriculum".into(),
+                fix: "use one of weights, ablation, curriculum, aux-check".into(),
             })
     }
 }
@@ -115,70 +121,105 @@ pub struct Plan {
     pub frames_scale: f64,
 }
 
-/// (label, slug, variant, aux, weights) of each configuration of an experiment.
-type Configuration = (&'static str, &'static str, Variant, &'static [Aux], Weights);
+/// One configuration of an experiment: its legend label, file-name slug, agent, and the
+/// settings it changes on top of the shared ones.
+struct Configuration {
+    label: &'static str,
+    slug: &'static str,
+    variant: Variant,
+    aux: &'static [Aux],
+    weights: Weights,
+    tweak: fn(&mut ExperimentConfig),
+}
+
+const fn config(
+    label: &'static str,
+    slug: &'static str,
+    variant: Variant,
+    aux: &'static [Aux],
+    weights: Weights,
+) -> Configuration {
+    Configuration {
+        label,
+        slug,
+        variant,
+        aux,
+        weights,
+        tweak: |_| {},
+    }
+}
+
+/// The supervised check: RL loss off (the policy stays at its initial, near-uniform
+/// behaviour), so only the auxiliary heads and the shared encoder learn.
+fn rl_off(c: &mut ExperimentConfig) {
+    c.hyper.policy_cost = 0.0;
+    c.hyper.baseline_cost = 0.0;
+    c.hyper.entropy_cost = 0.0;
+}
 
 fn configurations(name: ExperimentName) -> Vec<Configuration> {
     use Aux::{Consistency, Map, Pose, Reward};
+    use Variant::{Impala, ImpalaLm};
+    use Weights::{Fixed, Learned};
     const PM: &[Aux] = &[Pose, Map];
+    const PMR: &[Aux] = &[Pose, Map, Reward];
     match name {
         // §5-3: "the fixed weights are set equal to one for both auxiliary tasks".
         ExperimentName::Weights => vec![
-            (
-                "learned weights",
-                "learned",
-                Variant::ImpalaLm,
-                PM,
-                Weights::Learned,
-            ),
-            (
-                "fixed weights λ = 1",
-                "fixed",
-                Variant::ImpalaLm,
-                PM,
-                Weights::Fixed,
-            ),
+            config("learned weights", "learned", ImpalaLm, PM, Learned),
+            config("fixed weights λ = 1", "fixed", ImpalaLm, PM, Fixed),
         ],
-        // §5-4: learned weights throughout.
+        // §5-4: learned weights throughout; IMPALA optimises eq. 4-5 (no weights at all).
         ExperimentName::Ablation => vec![
-            ("IMPALA", "impala", Variant::Impala, &[], Weights::Learned),
-            (
-                "IMPALA-LM +pose+map",
-                "impala-lm-pose-map",
-                Variant::ImpalaLm,
-                PM,
-                Weights::Learned,
-            ),
-            (
+            config("IMPALA", "impala", Impala, &[], Learned),
+            config("IMPALA-LM +pose+map", "impala-lm-pose-map", ImpalaLm, PM, Learned),
+            config(
                 "IMPALA-LM +pose+map+reward",
                 "impala-lm-pose-map-reward",
-                Variant::ImpalaLm,
-                &[Pose, Map, Reward],
-                Weights::Learned,
+                ImpalaLm,
+                PMR,
+                Learned,
             ),
-            (
+            config(
                 "IMPALA-LM +pose+map+consistency",
                 "impala-lm-pose-map-consistency",
-                Variant::ImpalaLm,
+                ImpalaLm,
                 &[Pose, Map, Consistency],
-                Weights::Learned,
+                Learned,
             ),
-            (
+            config(
                 "IMPALA-LM all four",
                 "impala-lm-all",
-                Variant::ImpalaLm,
+                ImpalaLm,
                 &[Pose, Map, Consistency, Reward],
-                Weights::Learned,
+                Learned,
             ),
         ],
         // §5-5: "this experiment only involves the pose estimation and local map prediction task".
-        ExperimentName::Curriculum => vec![(
+        ExperimentName::Curriculum => vec![config(
             "IMPALA-LM curriculum",
             "curriculum",
-            Variant::ImpalaLm,
+            ImpalaLm,
             PM,
-            Weights::Learned,
+            Learned,
         )],
+        // Do the heads learn at all? Means (as written) against sums (per-sample weight 1).
+        ExperimentName::AuxCheck => vec![
+            Configuration {
+                tweak: |c| {
+                    rl_off(c);
+                    c.hyper.aux_scale = AuxScale::Mean;
+                },
+                ..config("auxiliary means (RL off)", "aux-mean", ImpalaLm, PMR, Fixed)
+            },
+            Configuration {
+                tweak: |c| {
+                    rl_off(c);
+                    c.hyper.aux_scale = AuxScale::Sum;
+                },
+                ..config("auxiliary sums (RL off)", "aux-sum", ImpalaLm, PMR, Fixed)
+            },
+        ],
     }
 }
 
@@ -220,12 +261,14 @@ pub fn plan(opts: &ExperimentOptions) -> Result<Plan, EvalError> {
     let stage1_frames = STAGES[0].1;
     let frames_scale = opts.frames.map_or(1.0, |f| f as f64 / stage1_frames as f64);
     let mut runs = Vec::new();
-    for (label, slug, variant, aux, weights) in configurations(opts.name) {
+    for c in configurations(opts.name) {
+        let (label, slug) = (c.label, c.slug);
         for seed in 1..=u64::from(opts.seeds) {
             let mut config = opts.base.clone();
-            config.variant = variant;
-            config.aux = aux.to_vec();
-            config.weights = weights;
+            (c.tweak)(&mut config);
+            config.variant = c.variant;
+            config.aux = c.aux.to_vec();
+            config.weights = c.weights;
             config.seed = seed;
             if curriculum {
                 config.task = STAGES[0].0.into();
@@ -485,7 +528,7 @@ mod tests {
             .unwrap_err()
             .to_string();
         assert!(
-            err.contains("ablations") && err.contains("weights, ablation, curriculum"),
+            err.contains("ablations") && err.contains("weights, ablation, curriculum, aux-check"),
             "{err}"
         );
     }
@@ -524,6 +567,30 @@ mod tests {
             .runs
             .iter()
             .all(|r| r.stage.is_none() && r.variant == "impala-lm"));
+    }
+
+    #[test]
+    fn aux_check_plan_turns_the_rl_loss_off_and_compares_means_with_sums() {
+        let p = plan(&options(ExperimentName::AuxCheck, 2)).unwrap();
+        let ids: Vec<(&str, u64)> = p.runs.iter().map(|r| (r.dir.as_str(), r.seed)).collect();
+        assert_eq!(
+            ids,
+            vec![
+                ("runs/aux-mean-seed1", 1),
+                ("runs/aux-mean-seed2", 2),
+                ("runs/aux-sum-seed1", 1),
+                ("runs/aux-sum-seed2", 2),
+            ]
+        );
+        for r in &p.runs {
+            let h = &r.config.hyper;
+            assert_eq!((h.policy_cost, h.baseline_cost, h.entropy_cost), (0.0, 0.0, 0.0));
+            assert_eq!(r.config.aux, vec![Aux::Pose, Aux::Map, Aux::Reward]);
+            assert_eq!(r.config.weights, Weights::Fixed);
+        }
+        assert_eq!(p.runs[0].config.hyper.aux_scale, AuxScale::Mean);
+        assert_eq!(p.runs[2].config.hyper.aux_scale, AuxScale::Sum);
+        assert_eq!(p.experiment_file().name, "aux-check");
     }
 
     #[test]

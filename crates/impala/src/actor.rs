@@ -12,6 +12,7 @@ use std::time::Duration;
 
 use crossbeam_channel::{Receiver, SendTimeoutError, Sender};
 use lab::{TaskConfig, VecLab};
+use rand::{Rng, SeedableRng};
 use tch::{nn, Device, Kind, Tensor};
 
 use crate::batch::{state_to_rows, step_spec};
@@ -35,6 +36,9 @@ pub(crate) struct ActorShared {
     pub restarts: AtomicU64,
     /// Trajectories the learner is done with, reused as buffers.
     pub recycle: Receiver<Trajectory>,
+    /// Spread of the actors' episode clocks, f64 bits ([`episode_spread`]); written by the
+    /// groups at each completed unroll.
+    pub episode_spread: AtomicU64,
 }
 
 /// What one actor group is.
@@ -60,6 +64,32 @@ pub(crate) struct GroupConfig {
     pub seed: u64,
     /// Test hook: panic once after this many steps.
     pub panic_after: Option<u64>,
+    /// Cut each world's first episode at a seeded random point (`hyper.stagger_episodes`).
+    pub stagger: bool,
+}
+
+/// Seeded offsets in `0..episode_frames` by which the worlds' first episodes are cut.
+pub(crate) fn stagger_offsets(seed: u64, worlds: usize, episode_frames: u32) -> Vec<u32> {
+    let mut rng = rand_pcg::Pcg64::seed_from_u64(seed ^ 0x5EED_57A6_6E25_0001);
+    (0..worlds)
+        .map(|_| rng.gen_range(0..episode_frames.max(1)))
+        .collect()
+}
+
+/// 1 − |mean_j e^{2πi φ_j}| over the actors' episode phases φ_j = elapsed / length ∈ [0, 1):
+/// 0 when all episodes run in lock-step, near 1 when their clocks are spread evenly.
+pub(crate) fn episode_spread(elapsed: &[u64], length: u64) -> f64 {
+    if elapsed.is_empty() || length == 0 {
+        return 0.0;
+    }
+    let (mut re, mut im) = (0.0, 0.0);
+    for &e in elapsed {
+        let angle = std::f64::consts::TAU * (e % length) as f64 / length as f64;
+        re += angle.cos();
+        im += angle.sin();
+    }
+    let n = elapsed.len() as f64;
+    1.0 - (re * re + im * im).sqrt() / n
 }
 
 /// Messages from actors to the learner loop.
@@ -168,6 +198,17 @@ fn run_once(
     let episode_frames = u64::from(cfg.task.episode_frames());
     let mut lab =
         VecLab::new(&cfg.task, seed, n, cfg.env_threads).map_err(|e| lab_err(&cfg.task, e))?;
+    // Episode clocks in frames; a cut first episode is not reported (it is not a full one).
+    let mut elapsed = vec![0u64; n];
+    let mut cut_first = vec![false; n];
+    if cfg.stagger {
+        let offsets = stagger_offsets(seed, n, cfg.task.episode_frames());
+        lab.advance_episode_clocks(&offsets);
+        for j in 0..n {
+            elapsed[j] = u64::from(offsets[j]);
+            cut_first[j] = offsets[j] > 0;
+        }
+    }
     let mut buf = lab.buffers();
     lab.observe(&mut buf).map_err(|e| lab_err(&cfg.task, e))?;
     tch::manual_seed(seed as i64);
@@ -235,17 +276,23 @@ fn run_once(
         // All actors of a group are in lock-step, so they complete trajectories together.
         if assemblers[0].completes_next() {
             state_to_rows(&state, &mut state_rows);
+            let spread = episode_spread(&elapsed, episode_frames);
+            shared.episode_spread.store(spread.to_bits(), Ordering::Relaxed);
         }
         for j in 0..n {
+            elapsed[j] += repeat;
             if buf.dones[j] {
                 episodes[j] += 1;
-                let _ = events.send(ActorEvent::Episode(FinishedEpisode {
-                    actor: cfg.first_actor + j,
-                    ret: f64::from(buf.episode_returns[j]),
-                    levels: buf.episode_levels[j],
-                    episode_frames,
-                    env_frames,
-                }));
+                elapsed[j] = 0;
+                if !std::mem::take(&mut cut_first[j]) {
+                    let _ = events.send(ActorEvent::Episode(FinishedEpisode {
+                        actor: cfg.first_actor + j,
+                        ret: f64::from(buf.episode_returns[j]),
+                        levels: buf.episode_levels[j],
+                        episode_frames,
+                        env_frames,
+                    }));
+                }
             }
             yaw[j] = i64::from(buf.yaw_bins[j]);
             let step = env_step(&buf, j, yaw[j], level_id(episodes[j], buf.levels[j]));
@@ -298,5 +345,27 @@ fn send(tx: &Sender<Trajectory>, mut traj: Trajectory, stop: &StopFlag) -> bool 
             }
             Err(SendTimeoutError::Disconnected(_)) => return false,
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn stagger_offsets_are_seeded_and_spread() {
+        let a = stagger_offsets(7, 20, 5400);
+        assert_eq!(a, stagger_offsets(7, 20, 5400), "same seed, same offsets");
+        assert_ne!(a, stagger_offsets(8, 20, 5400), "another seed, other offsets");
+        assert!(a.iter().all(|&f| f < 5400));
+        let elapsed: Vec<u64> = a.iter().map(|&f| u64::from(f)).collect();
+        assert!(episode_spread(&elapsed, 5400) > 0.5, "{a:?}");
+    }
+
+    #[test]
+    fn episode_spread_is_zero_in_lock_step_and_high_when_even() {
+        assert!(episode_spread(&[100; 8], 1000).abs() < 1e-12);
+        let even: Vec<u64> = (0..8).map(|j| j * 125).collect();
+        assert!((episode_spread(&even, 1000) - 1.0).abs() < 1e-12);
     }
 }

@@ -5,7 +5,7 @@
 use agent::{AgentConfig, AuxLambdas, AuxSet, Batch, CoreState, NetSizes, Weighting};
 use tch::{Device, Kind, Tensor};
 
-use crate::config::{Aux, ExperimentConfig, NetSize, RewardClipping, Weights};
+use crate::config::{Aux, AuxScale, ExperimentConfig, NetSize, RewardClipping, Weights};
 use crate::trajectory::{StepSpec, Trajectory};
 
 /// The agent configuration of `cfg` on a task with `obs_h × obs_w` views and `map_size²` maps.
@@ -28,6 +28,13 @@ pub fn agent_config(
             Weights::Learned => Weighting::Learned,
             Weights::Fixed => Weighting::Fixed(AuxLambdas::default()),
         },
+        aux_scale: match h.aux_scale {
+            AuxScale::Mean => agent::AuxScale::Mean,
+            AuxScale::Thesis => agent::AuxScale::Thesis,
+            AuxScale::Sum => agent::AuxScale::Sum,
+        },
+        learn_alpha: h.learn_alpha,
+        loss_weights_lr_scale: h.loss_weights_lr_scale,
         num_actions: lab::NUM_ACTIONS as i64,
         obs_height: obs_h as i64,
         obs_width: obs_w as i64,

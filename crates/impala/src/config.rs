@@ -90,6 +90,18 @@ pub enum RewardClipping {
     SoftAsymmetric,
 }
 
+/// How the auxiliary means are scaled against the summed IMPALA terms (`agent::AuxScale`).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum AuxScale {
+    /// Means over the batch, as eq. (4-1)…(4-4) write them (per-sample share 1/(B·T)).
+    Mean,
+    /// The per-sample share the thesis had at 16 × 100 (factor B·T/1600), at any B·T.
+    Thesis,
+    /// Summed over the batch like the RL terms (factor B·T).
+    Sum,
+}
+
 /// Table 5-4 hyperparameters (defaults are the thesis values).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
@@ -118,6 +130,20 @@ pub struct Hyper {
     pub rmsprop_momentum: f64,
     /// Reward clipping; default `abs_one`.
     pub reward_clipping: RewardClipping,
+    /// Scale of the auxiliary means against the RL sums; default `mean` (as written).
+    pub aux_scale: AuxScale,
+    /// Learned weighting also learns α on L_IMPALA (eq. 4-9 as written); default true. Plain
+    /// IMPALA never has an α (eq. 4-5).
+    pub learn_alpha: bool,
+    /// Learning rate of the loss weights α, β_i as a multiple of `learning_rate`; default 1.
+    pub loss_weights_lr_scale: f64,
+    /// Every this many updates, log each loss term's gradient norm on the shared encoder
+    /// (one extra backward pass per term); 0 = never; default 100.
+    pub diagnostics_every: u64,
+    /// Start each actor's first episode at a seeded random point of its length, so that episode
+    /// ends spread over batches as with DMLab actors started at different times (the cut
+    /// first episodes are not logged); default false (all actors start together).
+    pub stagger_episodes: bool,
 }
 
 impl Default for Hyper {
@@ -135,6 +161,11 @@ impl Default for Hyper {
             rmsprop_epsilon: 0.1,
             rmsprop_momentum: 0.0,
             reward_clipping: RewardClipping::AbsOne,
+            aux_scale: AuxScale::Mean,
+            learn_alpha: true,
+            loss_weights_lr_scale: 1.0,
+            diagnostics_every: 100,
+            stagger_episodes: false,
         }
     }
 }
@@ -306,6 +337,11 @@ pub const FIELDS: &[(&str, &str)] = &[
     ("hyper.rmsprop_epsilon", "0 < x <= 10"),
     ("hyper.rmsprop_momentum", "0 <= x < 1"),
     ("hyper.reward_clipping", "abs_one | soft_asymmetric"),
+    ("hyper.aux_scale", "mean | thesis | sum"),
+    ("hyper.learn_alpha", "true | false"),
+    ("hyper.loss_weights_lr_scale", "0 <= x <= 10000"),
+    ("hyper.diagnostics_every", "0 (never) ..= 10^9 updates"),
+    ("hyper.stagger_episodes", "true | false"),
     ("threads.env", "1 ..= 256"),
     ("threads.inference", "1 ..= 256"),
     ("threads.learner", "1 ..= 256"),
@@ -390,6 +426,14 @@ impl ExperimentConfig {
         range_f("hyper.entropy_cost", h.entropy_cost, 0.0, true, 1000.0)?;
         range_f("hyper.learning_rate", h.learning_rate, 0.0, false, 1.0)?;
         range_f("hyper.rmsprop_epsilon", h.rmsprop_epsilon, 0.0, false, 10.0)?;
+        range_f(
+            "hyper.loss_weights_lr_scale",
+            h.loss_weights_lr_scale,
+            0.0,
+            true,
+            10_000.0,
+        )?;
+        range_u("hyper.diagnostics_every", h.diagnostics_every, 0, 1_000_000_000)?;
         if !(0.0..1.0).contains(&h.rmsprop_decay) {
             return Err(invalid("hyper.rmsprop_decay", h.rmsprop_decay));
         }
@@ -542,6 +586,7 @@ fn parse_value(key: &str, raw: &str) -> toml::Value {
         "hyper.batch_size",
         "hyper.unroll_length",
         "hyper.action_repeat",
+        "hyper.diagnostics_every",
         "threads.env",
         "threads.inference",
         "threads.learner",

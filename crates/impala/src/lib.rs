@@ -29,6 +29,7 @@ pub mod bench;
 pub mod checkpoint;
 pub mod config;
 pub mod curriculum;
+pub mod marginals;
 mod error;
 pub mod output;
 pub mod params;

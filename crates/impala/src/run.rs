@@ -340,6 +340,7 @@ pub fn train(opts: TrainOptions) -> Result<TrainOutcome, TrainError> {
         env_frames: std::sync::atomic::AtomicU64::new(frames),
         restarts: std::sync::atomic::AtomicU64::new(0),
         recycle: recycle_rx,
+        episode_spread: std::sync::atomic::AtomicU64::new(0),
     });
     let groups = cfg.threads.actor_groups;
     let mut handles = Vec::with_capacity(groups);
@@ -357,6 +358,7 @@ pub fn train(opts: TrainOptions) -> Result<TrainOutcome, TrainError> {
             device,
             seed: rng.gen(),
             panic_after: if g == 0 { opts.panic_actor_after } else { None },
+            stagger: cfg.hyper.stagger_episodes,
         };
         first += n;
         let (shared, tx, events) = (Arc::clone(&shared), traj_tx.clone(), event_tx.clone());
@@ -375,6 +377,7 @@ pub fn train(opts: TrainOptions) -> Result<TrainOutcome, TrainError> {
     let session_start_frames = frames;
     let env_start = frames;
     let mut builder = BatchBuilder::new(&acfg);
+    let mut marginals = crate::marginals::Marginals::default();
     let mut batch: Vec<Trajectory> = Vec::with_capacity(cfg.hyper.batch_size);
     let mut bad_streak = 0usize;
     let mut last_checkpoint = Instant::now();
@@ -473,7 +476,10 @@ pub fn train(opts: TrainOptions) -> Result<TrainOutcome, TrainError> {
         if opts.poison_after.is_some_and(|n| steps >= n) {
             tensors.rewards = tensors.rewards.full_like(f64::NAN);
         }
-        let result = learner.update(&tensors, lr);
+        let every = cfg.hyper.diagnostics_every;
+        let diagnose = every > 0 && steps % every == 0;
+        marginals.add(&tensors);
+        let result = learner.update_diagnosed(&tensors, lr, diagnose);
         drop(tensors);
         let dt = t0.elapsed().as_secs_f64();
         for t in batch.drain(..) {
@@ -501,7 +507,10 @@ pub fn train(opts: TrainOptions) -> Result<TrainOutcome, TrainError> {
                 if let Some(m) = episodes.mean_last100() {
                     scalars.push(("charts/episodic_return".into(), m));
                 }
+                scalars.extend(marginals.metrics());
+                let spread = f64::from_bits(shared.episode_spread.load(Ordering::Relaxed));
                 scalars.extend([
+                    ("charts/episode_spread".to_string(), spread),
                     ("perf/fps".to_string(), fps),
                     ("perf/env_fps".into(), env_fps),
                     ("perf/policy_lag".into(), lag),

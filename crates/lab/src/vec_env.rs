@@ -248,6 +248,13 @@ impl VecLab {
         &self.worlds
     }
 
+    /// [`World::advance_episode_clock`] on world i by `frames[i]` (missing entries: 0).
+    pub fn advance_episode_clocks(&mut self, frames: &[u32]) {
+        for (world, &f) in self.worlds.iter_mut().zip(frames) {
+            world.advance_episode_clock(f);
+        }
+    }
+
     /// Frames, over all worlds, that ended inside a wall (must be 0).
     pub fn wall_violations(&self) -> u64 {
         self.worlds.iter().map(World::wall_violations).sum()

@@ -263,6 +263,13 @@ impl World {
         total
     }
 
+    /// Moves the episode clock `frames` forward (at most to one frame before the end), so this
+    /// episode ends sooner. Actors use it once at start to spread their episode ends.
+    pub fn advance_episode_clock(&mut self, frames: u32) {
+        let last = self.task.episode_frames().saturating_sub(1);
+        self.episode_frame = (self.episode_frame + frames).min(last);
+    }
+
     /// One engine frame: pending level restart, move, pickups, clock (ENV_SPEC §9.7, §5–7).
     pub fn frame(&mut self, action: Action) -> StepOutcome {
         if self.restart_pending {

@@ -85,6 +85,7 @@
 #![deny(missing_docs)]
 
 mod analysis;
+pub mod diagnostics;
 mod error;
 mod load;
 mod plot;

@@ -9,7 +9,7 @@ use crate::load::{self, Evals, Run};
 use crate::plot::{
     self, BoxesFigure, CurvesFigure, SeedsFigure, ThresholdFigure, TrajectoryFigure,
 };
-use crate::schema::EXPERIMENT_FILE;
+use crate::schema::{EXPERIMENT_FILE, LEARNER_FILE};
 use crate::stats::Band;
 use crate::ReportError;
 
@@ -127,11 +127,30 @@ pub fn build_report(options: &ReportOptions) -> Result<Report, ReportError> {
             &out,
             &mut report,
         )?;
+        for run in &experiment.runs {
+            diagnostics_of(&dir.join(&run.meta.dir), &out, &mut report)?;
+        }
+    } else if dir.join(LEARNER_FILE).is_file() {
+        // A single training run: its diagnostics alone.
+        diagnostics_of(dir, &out, &mut report)?;
     }
     if !evals.is_empty() {
         eval_figures(options, &evals, &out, &mut report)?;
     }
     Ok(report)
+}
+
+/// `out/diagnostics/<run folder>.png|svg` when the run has learner metrics.
+fn diagnostics_of(run: &Path, out: &Path, report: &mut Report) -> Result<(), ReportError> {
+    if !run.join(LEARNER_FILE).is_file() {
+        return Ok(());
+    }
+    let name = run
+        .file_name()
+        .map_or_else(|| "run".to_string(), |n| file_part(&n.to_string_lossy()));
+    let files = crate::diagnostics::diagnostics_figure(run, &out.join("diagnostics"), &name)?;
+    report.files.extend(files);
+    Ok(())
 }
 
 fn check(options: &ReportOptions) -> Result<(), ReportError> {

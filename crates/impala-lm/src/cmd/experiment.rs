@@ -1,5 +1,5 @@
 //! `impala-lm experiment NAME`: a named set of training runs of thesis chapter 5 (`weights`,
-//! `ablation`, `curriculum`) into one directory that `impala-lm report` reads. Running the same
+//! `ablation`, `curriculum`, and the supervised `aux-check`) into one directory that `impala-lm report` reads. Running the same
 //! command again skips finished runs and resumes unfinished ones.
 
 use std::path::PathBuf;
@@ -13,7 +13,8 @@ use impala::ExperimentConfig;
 #[derive(clap::Args, Debug)]
 pub struct Args {
     /// weights (§5-3: learned vs fixed λ = 1), ablation (§5-4: IMPALA vs four loss sets),
-    /// curriculum (§5-5: stages 1–4).
+    /// curriculum (§5-5: stages 1–4), aux-check (RL off: do the auxiliary heads learn, with
+    /// means and with sums?).
     name: String,
     /// Seeds per configuration (thesis: 4).
     #[arg(long, default_value_t = 4)]

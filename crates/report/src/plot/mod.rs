@@ -3,9 +3,11 @@
 
 mod curves;
 mod eval;
+mod panels;
 
 pub(crate) use curves::{CurvesFigure, SeedsFigure, ThresholdFigure};
 pub(crate) use eval::{BoxesFigure, TrajectoryFigure};
+pub(crate) use panels::{Panel, PanelsFigure, Series};
 
 use std::path::{Path, PathBuf};
 use std::sync::OnceLock;
