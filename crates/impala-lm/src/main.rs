@@ -39,7 +39,28 @@ enum Command {
     Experiment(cmd::experiment::Args),
 }
 
+/// libgomp reads `OMP_WAIT_POLICY` once, when libtorch loads it at process start, so setting it
+/// from `main` is too late: without a user's own choice, set PASSIVE and re-execute this binary
+/// (same pid, same arguments). Idle OpenMP threads then sleep instead of spinning on the core the
+/// actors need (docs/PERFORMANCE.md: 1 086 → 1 394 frames/s with Table 5-4 settings).
+fn ensure_passive_openmp() {
+    use std::os::unix::process::CommandExt;
+    if std::env::var_os("OMP_WAIT_POLICY").is_some() {
+        return;
+    }
+    let Ok(exe) = std::env::current_exe() else {
+        return;
+    };
+    let args: Vec<std::ffi::OsString> = std::env::args_os().skip(1).collect();
+    // Only returns on failure; then run on with libgomp's default policy.
+    let _ = std::process::Command::new(exe)
+        .args(args)
+        .env("OMP_WAIT_POLICY", "PASSIVE")
+        .exec();
+}
+
 fn main() -> ExitCode {
+    ensure_passive_openmp();
     let cli = Cli::parse();
     tracing_subscriber::fmt()
         .with_env_filter(

@@ -193,3 +193,42 @@ fn curriculum_runs_four_stages_each_from_the_previous_network() {
     assert!(o.status.success(), "{err}");
     assert_eq!(err.matches(": already finished").count(), 4, "{err}");
 }
+
+/// The process's environment as libgomp sees it (Linux `/proc/<pid>/environ`).
+fn environ(pid: u32) -> String {
+    std::fs::read(format!("/proc/{pid}/environ"))
+        .map(|b| String::from_utf8_lossy(&b).replace('\0', "\n"))
+        .unwrap_or_default()
+}
+
+#[test]
+fn openmp_waits_passively_unless_the_user_chose_a_policy() {
+    let dir = tempfile::tempdir().unwrap();
+    for (preset, want) in [(None, "OMP_WAIT_POLICY=PASSIVE"), (Some("ACTIVE"), "OMP_WAIT_POLICY=ACTIVE")] {
+        let out = dir.path().join(format!("run-{}", preset.unwrap_or("none")));
+        let mut cmd = bin();
+        cmd.args(["train", "--frames", "2e5", "--out"])
+            .arg(&out)
+            .args(TINY)
+            .env_remove("OMP_WAIT_POLICY")
+            .stdout(Stdio::null())
+            .stderr(Stdio::null());
+        if let Some(p) = preset {
+            cmd.env("OMP_WAIT_POLICY", p);
+        }
+        let mut child = cmd.spawn().unwrap();
+        // The re-exec happens before any work; poll until the new image's environment shows.
+        let deadline = Instant::now() + Duration::from_secs(20);
+        let mut seen = String::new();
+        while Instant::now() < deadline {
+            seen = environ(child.id());
+            if seen.lines().any(|l| l.starts_with("OMP_WAIT_POLICY=")) {
+                break;
+            }
+            std::thread::sleep(Duration::from_millis(20));
+        }
+        let _ = child.kill();
+        let _ = child.wait();
+        assert!(seen.lines().any(|l| l == want), "{preset:?}: {seen}");
+    }
+}
