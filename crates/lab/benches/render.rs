@@ -4,8 +4,10 @@
 //! `cargo bench -p lab --bench render`
 
 use lab::geometry::{Grid, Theme, Themes};
-use lab::render::{Camera, Renderer, Sprite};
+use lab::render::{Camera, Renderer, Scene, Sprite};
+use lab::{decals, lighting, textures};
 use maze::{generate, MazeParams};
+use rand::SeedableRng;
 use std::hint::black_box;
 use std::time::Instant;
 
@@ -35,6 +37,16 @@ fn main() {
             wall: (i * 3 % 20) as u8,
         };
     }
+    let mut rng = rand_pcg::Pcg64::seed_from_u64(7);
+    let decals = decals::place(&grid, &mut rng);
+    let lights = lighting::place(&grid, &mut rng);
+    let scene = Scene {
+        grid: &grid,
+        themes: &themes,
+        decals: &decals,
+        lights: &lights,
+    };
+    let set = textures::shared().expect("DeepMind Lab's textures (run `bash tools/setup.sh`)");
     let mut cells = Vec::new();
     let mut apples = Vec::new();
     for row in 0..maze.height {
@@ -71,16 +83,15 @@ fn main() {
         })
         .collect();
     for (w, h, frames) in [(96, 72, 200_000), (384, 288, 20_000)] {
-        let mut r = Renderer::new(w, h);
+        let mut r = Renderer::new(w, h, set);
         let mut out = vec![0u8; w * h * 3];
         for v in &views {
-            r.render(&grid, &themes, v, &apples, &mut out); // warm-up
+            r.render(&scene, v, &apples, &mut out); // warm-up
         }
         let (start, cpu_start) = (Instant::now(), thread_cpu_seconds());
         for i in 0..frames {
             r.render(
-                &grid,
-                &themes,
+                &scene,
                 &views[i % views.len()],
                 black_box(&apples),
                 &mut out,

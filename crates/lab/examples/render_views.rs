@@ -2,8 +2,10 @@
 //! renderer with one's own eyes: `cargo run -p lab --release --example render_views -- /tmp`.
 
 use lab::geometry::{Grid, Theme, Themes};
-use lab::render::{Camera, Renderer, Sprite};
+use lab::render::{Camera, Renderer, Scene, Sprite};
+use lab::{decals, lighting, textures};
 use maze::{generate, MazeParams};
+use rand::SeedableRng;
 use std::{fs::File, io::BufWriter, path::Path};
 
 fn write_png(
@@ -58,6 +60,16 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             wall: (i * 3 % 20) as u8,
         };
     }
+    let mut rng = rand_pcg::Pcg64::seed_from_u64(7);
+    let decals = decals::place(&grid, &mut rng);
+    let lights = lighting::place(&grid, &mut rng);
+    let scene = Scene {
+        grid: &grid,
+        themes: &themes,
+        decals: &decals,
+        lights: &lights,
+    };
+    let set = textures::shared()?;
     let mut apples = Vec::new();
     for row in 0..maze.height {
         for col in 0..maze.width {
@@ -82,7 +94,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         (5, 7, 30.0),
     ];
     for (w, h, k) in [(384, 288, 1), (96, 72, 4)] {
-        let mut r = Renderer::new(w, h);
+        let mut r = Renderer::new(w, h, set);
         let mut frame = vec![0u8; w * h * 3];
         for (i, &(row, col, yaw)) in views.iter().enumerate() {
             if !grid.is_open(row, col) {
@@ -90,8 +102,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             }
             let (x, y) = grid.cell_centre(row as usize, col as usize);
             r.render(
-                &grid,
-                &themes,
+                &scene,
                 &Camera {
                     x,
                     y,

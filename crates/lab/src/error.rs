@@ -97,4 +97,7 @@ pub enum LabError {
         /// rayon's reason.
         reason: String,
     },
+    /// DeepMind Lab's textures or sky faces are missing or unreadable.
+    #[error(transparent)]
+    Assets(#[from] crate::assets::AssetError),
 }

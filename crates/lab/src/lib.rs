@@ -12,7 +12,9 @@
 //! * [`VecLab`] — N worlds stepped in parallel into one reusable [`VecBuffers`]:
 //!   the contract the training runtime depends on (see [`vec_env`]).
 //! * [`geometry`] (the shared grid and coordinates), [`physics`], [`render`],
-//!   [`textures`], [`local_map`], [`picture`] (top-down maps and PNG files).
+//!   [`textures`] (DeepMind Lab's textures and skybox, found by [`assets`]; a procedural
+//!   fallback), [`decals`] (wall pictures), [`lighting`] (the map's point lights),
+//!   [`local_map`], [`picture`] (top-down maps and PNG files).
 //!
 //! ```
 //! use lab::{Action, TaskConfig, World};
@@ -35,8 +37,11 @@
 //! ```
 #![deny(missing_docs)]
 
+pub mod assets;
+pub mod decals;
 pub mod error;
 pub mod geometry;
+pub mod lighting;
 pub mod local_map;
 pub mod physics;
 pub mod picture;
@@ -46,6 +51,7 @@ pub mod textures;
 pub mod vec_env;
 pub mod world;
 
+pub use assets::AssetError;
 pub use error::LabError;
 pub use task::{LocalMapConfig, MazeConfig, ObservationConfig, TaskConfig};
 pub use vec_env::{VecBuffers, VecLab};

@@ -1,29 +1,38 @@
-//! The first-person view (ENV_SPEC §10): a grid raycaster that turns the maze, the
-//! themes and the apples into the agent's RGB observation, fast enough to render
-//! tens of thousands of 96 × 72 frames per second on one core.
+//! The first-person view (ENV_SPEC §10): a grid raycaster that turns the maze, its themes,
+//! decals and lights, the skybox and the apples into the agent's RGB observation, fast
+//! enough to render tens of thousands of 96 × 72 frames per second on one core.
 //!
 //! Per frame: (1) each column casts one exact ray against the 1-unit wall slabs (the
-//! caster behind [`cast_ray`]) and records its wall strip: rows, texture column, mip,
-//! shade and depth; (2) one row-major pass composes every pixel from the sky gradient,
-//! the floor (z = 1, cast per row with 16.16 fixed-point coordinates) and the wall
-//! strips, 8 pixels at a time with AVX2 where the build has it, a scalar loop with the
-//! same integer arithmetic (and bytes) otherwise; (3) apples are drawn far-to-near as
-//! camera-facing alpha-masked sprites, depth-tested per column.
+//! caster behind [`cast_ray`]) and records its wall strip — rows, texture column, mip,
+//! light, depth — and, where the face carries a decal, the decal's strip on its plane 2
+//! units in front of the wall; (2) one row-major pass composes every pixel from the sky
+//! panorama, the floor (z = 1, cast per row with 16.16 fixed-point coordinates) and the
+//! wall strips, 8 pixels at a time with AVX2 where the build has it, a scalar loop with
+//! the same integer arithmetic (and bytes) otherwise; (3) apples are drawn far-to-near as
+//! camera-facing alpha-masked sprites, depth-tested per column, lit by the map's light.
 //!
 //! Pinhole camera: 90° horizontal FOV and square pixels, so the focal length is
 //! f = W/2 pixels and fov_y = 2·atan(H/W) (73.74° at 96 × 72). Walls, 100 high, stand
-//! 1 unit inside their open cell, where DMLab's slabs are (ENV_SPEC §3). Light: walls
-//! by facing (a fixed sun) × a per-cell value, floors by the per-cell value (cells of
-//! DMLab's checkerboard of point lights brighter, ENV_SPEC §3). Theme texture indices
-//! are taken modulo 20.
+//! 1 unit inside their open cell, where DMLab's slabs are (ENV_SPEC §3).
+//!
+//! **Light** ([`crate::lighting`]): no brightness by facing. The floor takes its light
+//! bilinearly from 3 × 3 samples per cell of the point lights at z = 70; a wall column
+//! takes it piecewise linearly from 5 samples along its face (at z = 50). **Sky**: the
+//! skybox's cube faces ([`crate::textures::SkyFace`] for the face convention) are resampled
+//! once per renderer into a panorama indexed by azimuth and tan(elevation); with no pitch,
+//! a sky pixel's direction depends only on its column's azimuth and row/column slope.
+//! Theme texture indices are taken modulo 20.
 
 mod ray;
 
 pub use ray::{cast_ray, WALL_THICKNESS};
 
+use crate::decals::{Decal, Side, DECAL_CENTRE_Z, DECAL_OFFSET, DECAL_PICTURES, DECAL_SIZE_UNITS};
 use crate::geometry::{Grid, Themes, CELL_SIZE, FLOOR_Z, WALL_HEIGHT};
+use crate::lighting::{self, Light, WALL_SAMPLES};
 use crate::textures::{
-    self, APPLE_SIZE, MIP_LEVELS, MIP_OFFSETS, OPAQUE, TEX_LOG2, TEX_SIZE, TEX_STRIDE,
+    self, TextureSet, APPLE_SIZE, DECAL_MIP_LEVELS, DECAL_MIP_OFFSETS, DECAL_SIZE, DECAL_STRIDE,
+    MIP_LEVELS, MIP_OFFSETS, OPAQUE, TEX_LOG2, TEX_SIZE, TEX_STRIDE,
 };
 use ray::{sides_of, trace, Facing};
 
@@ -55,40 +64,32 @@ pub struct Sprite {
     pub height: f32,
 }
 
+/// What one level looks like: the maze, its themes, decals and lights. The renderer
+/// rebuilds its cell tables only when this changes (compared each frame).
+#[derive(Clone, Copy, Debug)]
+pub struct Scene<'a> {
+    /// Open and solid cells.
+    pub grid: &'a Grid,
+    /// Floor and wall texture per theme.
+    pub themes: &'a Themes,
+    /// Wall pictures ([`crate::decals::place`]).
+    pub decals: &'a [Decal],
+    /// Point lights ([`crate::lighting::place`]).
+    pub lights: &'a [Light],
+}
+
 /// Sprites closer than this (along the view axis) are not drawn.
 const NEAR: f32 = 1.0;
 /// World → 16.16 fixed-point cell units.
 const FIXED: f32 = 65536.0 / CELL_SIZE;
 /// Texels per world unit on a face (one 64-texel tile spans 100 units, ENV_SPEC §4).
 const TEXELS_PER_UNIT: f32 = TEX_SIZE as f32 / CELL_SIZE;
+/// Texels per world unit on a decal (32 texels over 32 units).
+const DECAL_TEXELS_PER_UNIT: f32 = DECAL_SIZE as f32 / DECAL_SIZE_UNITS;
 /// Pixels composed per SIMD step; the per-column arrays are padded to a multiple of it.
 const LANES: usize = 8;
-/// Floor-table entries hold the cell's light above this bit (the texture start below).
-const LIGHT_SHIFT: u32 = 23;
-
-/// Brightness of a face by its orientation, /256: a fixed "sun" so that the four
-/// directions differ and walls read as a 3-D scene.
-fn facing_shade(facing: Facing) -> u32 {
-    match facing {
-        Facing::East => 256,
-        Facing::North => 230,
-        Facing::West => 200,
-        Facing::South => 176,
-    }
-}
-
-/// Per-cell light, /256: DMLab puts a point light in every cell with x+y even
-/// (ENV_SPEC §3 lights); lit cells are brighter, with a small hashed variation.
-fn cell_light(cx: i64, cy: i64) -> u32 {
-    let h = (cx as u32).wrapping_mul(0x9E37_79B1) ^ (cy as u32).wrapping_mul(0x85EB_CA77);
-    let h = (h ^ (h >> 15)).wrapping_mul(0x2C1B_3C6D);
-    let jitter = (h >> 24) % 16;
-    if (cx + cy) % 2 == 0 {
-        240 + jitter
-    } else {
-        218 + jitter
-    }
-}
+/// Marks a face without a decal in [`CellTable::decal`].
+const NO_DECAL: u8 = u8::MAX;
 
 /// Scales the three 8-bit channels of a packed texel by `s / 256` (s ≤ 256: no
 /// channel overflows into its neighbour).
@@ -99,34 +100,102 @@ fn shade(texel: u32, s: u32) -> u32 {
     rb | g
 }
 
-/// Per-level cell tables, rebuilt only when the grid or the themes change.
+/// Bilinear light (0..=255) inside a floor quad: `e` packs the corner lights
+/// [SW, SE, NW, NE] as bytes 0..3, `fu`, `fv` ∈ 0..256 are the position east and north.
+#[inline(always)]
+fn bilinear(e: u32, fu: i32, fv: i32) -> u32 {
+    let (a, b) = ((e & 0xFF) as i32, ((e >> 8) & 0xFF) as i32);
+    let (c, d) = (((e >> 16) & 0xFF) as i32, (e >> 24) as i32);
+    let bottom = (a << 8) + (b - a) * fu;
+    let top = (c << 8) + (d - c) * fu;
+    (((bottom << 8) + (top - bottom) * fv) >> 16) as u32
+}
+
+/// Index of a side in the per-cell arrays (the `Side` enum order: N, E, S, W).
+#[inline(always)]
+fn side_index(side: Side) -> usize {
+    side as usize
+}
+
+/// The cell side whose wall a face with this outward normal belongs to.
+#[inline(always)]
+fn side_of(facing: Facing) -> Side {
+    match facing {
+        Facing::East => Side::West,
+        Facing::West => Side::East,
+        Facing::North => Side::South,
+        Facing::South => Side::North,
+    }
+}
+
+/// The level the cell tables were built from (compared each frame: a few memcmps).
+#[derive(PartialEq)]
+struct SceneKey {
+    grid: Grid,
+    themes: Themes,
+    decals: Vec<Decal>,
+    lights: Vec<Light>,
+}
+
+/// Per-level cell tables, rebuilt only when the scene changes.
 #[derive(Default)]
 struct CellTable {
-    /// The grid and themes the tables were built from (compared each frame: a memcmp).
-    source: Option<(Grid, Themes)>,
+    source: Option<SceneKey>,
     /// log2 of the table side S, a power of two > max(H, W): after masking a cell
     /// coordinate to S − 1, the ring just outside the map (−1 included) is solid.
     shift: u32,
     /// S·S entries, index (cy << shift) | cx (y-up cell coordinates): the `ray::EAST`…
     /// bits of the cell, for the column caster.
     sides: Vec<u8>,
-    /// S·S entries: start of the cell's floor texture in `TextureSet::floors`
-    /// (floor index · TEX_STRIDE < 2^23; 0 for solid cells, whose floor is never seen)
-    /// | the cell's light (/256) << [`LIGHT_SHIFT`].
+    /// S·S entries: start of the cell's floor texture in `TextureSet::floors`.
     floor_base: Vec<u32>,
+    /// (2S)² half-cell quads, index (qy << (shift + 1)) | qx: the light at the quad's four
+    /// corners [SW, SE, NW, NE] as bytes (0 in solid cells, whose floor is never seen).
+    quads: Vec<u32>,
     /// S·S entries: wall texture index of an open cell.
     walls: Vec<u8>,
+    /// 4·S·S entries (cell · 4 + side): light along that side's face, west→east or
+    /// south→north, at [`WALL_SAMPLES`] points.
+    wall_light: Vec<[u8; WALL_SAMPLES]>,
+    /// 4·S·S entries: the picture on that face, or [`NO_DECAL`].
+    decal: Vec<u8>,
 }
 
 impl CellTable {
-    fn update(&mut self, grid: &Grid, themes: &Themes) {
-        if let Some((g, t)) = &self.source {
-            if g == grid && t == themes {
+    fn update(&mut self, scene: &Scene) {
+        if let Some(key) = &self.source {
+            if key.grid == *scene.grid
+                && key.themes == *scene.themes
+                && key.decals == scene.decals
+                && key.lights == scene.lights
+            {
                 return;
             }
         }
+        let grid = scene.grid;
         let side = (grid.height.max(grid.width) + 1).next_power_of_two();
         self.shift = side.trailing_zeros();
+        self.build_cells(scene, side);
+        self.build_light(scene, side);
+        self.decal.clear();
+        self.decal.resize(4 * side * side, NO_DECAL);
+        let h = grid.height as i64;
+        for d in scene.decals {
+            let (cx, cy) = (d.face.col as i64, h - 1 - d.face.row as i64);
+            let i = self.index(cx, cy) * 4 + side_index(d.face.side);
+            self.decal[i] = d.picture % DECAL_PICTURES as u8;
+        }
+        self.source = Some(SceneKey {
+            grid: grid.clone(),
+            themes: scene.themes.clone(),
+            decals: scene.decals.to_vec(),
+            lights: scene.lights.to_vec(),
+        });
+    }
+
+    /// Solidity bits, floor texture and wall texture of every cell.
+    fn build_cells(&mut self, scene: &Scene, side: usize) {
+        let grid = scene.grid;
         let h = grid.height as i64;
         let solid = |cx: i64, cy: i64| !grid.is_open(h - 1 - cy, cx);
         self.sides.clear();
@@ -135,16 +204,52 @@ impl CellTable {
         for i in 0..side * side {
             let (cx, cy) = ((i % side) as i64, (i / side) as i64);
             self.sides.push(sides_of(solid, cx, cy));
-            let theme = themes.get(grid.theme(h - 1 - cy, cx));
-            let open = !solid(cx, cy);
+            let theme = scene.themes.get(grid.theme(h - 1 - cy, cx));
             let floor = (theme.floor as usize % textures::FLOOR_NAMES.len()) * TEX_STRIDE;
-            let light = cell_light(cx, cy) << LIGHT_SHIFT;
-            self.floor_base
-                .push(if open { floor as u32 | light } else { 0 });
+            self.floor_base.push(floor as u32);
             self.walls
                 .push(theme.wall % textures::WALL_NAMES.len() as u8);
         }
-        self.source = Some((grid.clone(), themes.clone()));
+    }
+
+    /// Samples the level's light on every open cell's floor and along its four sides.
+    fn build_light(&mut self, scene: &Scene, side: usize) {
+        let (grid, lights) = (scene.grid, scene.lights);
+        let h = grid.height as i64;
+        self.quads.clear();
+        self.quads.resize(4 * side * side, 0);
+        self.wall_light.clear();
+        self.wall_light.resize(4 * side * side, [0; WALL_SAMPLES]);
+        let q = 2 * side;
+        for row in 0..grid.height {
+            for col in 0..grid.width {
+                if !grid.is_open(row as i64, col as i64) {
+                    continue;
+                }
+                let (cx, cy) = (col, (h - 1) as usize - row);
+                let (x0, y0) = (cx as f32 * CELL_SIZE, cy as f32 * CELL_SIZE);
+                let mut s = [[0u32; 3]; 3];
+                for (i, column) in s.iter_mut().enumerate() {
+                    for (j, v) in column.iter_mut().enumerate() {
+                        let (x, y) = lighting::floor_sample(x0, y0, i, j);
+                        *v = lighting::light_at(grid, lights, [x, y, FLOOR_Z], [0.0, 0.0, 1.0])
+                            as u32;
+                    }
+                }
+                for (qi, qj) in [(0, 0), (1, 0), (0, 1), (1, 1)] {
+                    let packed = s[qi][qj]
+                        | s[qi + 1][qj] << 8
+                        | s[qi][qj + 1] << 16
+                        | s[qi + 1][qj + 1] << 24;
+                    self.quads[(2 * cy + qj) * q + 2 * cx + qi] = packed;
+                }
+                let cell = self.index(cx as i64, cy as i64);
+                for side in Side::ALL {
+                    self.wall_light[cell * 4 + side_index(side)] =
+                        wall_samples(grid, lights, x0, y0, side);
+                }
+            }
+        }
     }
 
     #[inline(always)]
@@ -152,6 +257,23 @@ impl CellTable {
         let mask = (1i64 << self.shift) - 1;
         (((cy & mask) << self.shift) | (cx & mask)) as usize
     }
+}
+
+/// Light along the face on `side` of the cell with south-west corner (x0, y0), at z = 50,
+/// [`WALL_SAMPLES`] points from its west (south) end, 1.5 units off the wall slab.
+fn wall_samples(grid: &Grid, lights: &[Light], x0: f32, y0: f32, side: Side) -> [u8; WALL_SAMPLES] {
+    let off = WALL_THICKNESS + 0.5;
+    let z = WALL_HEIGHT / 2.0;
+    std::array::from_fn(|k| {
+        let a = (k as f32 / (WALL_SAMPLES - 1) as f32 * CELL_SIZE).clamp(off, CELL_SIZE - off);
+        let (p, n) = match side {
+            Side::North => ([x0 + a, y0 + CELL_SIZE - off, z], [0.0, -1.0, 0.0]),
+            Side::South => ([x0 + a, y0 + off, z], [0.0, 1.0, 0.0]),
+            Side::East => ([x0 + CELL_SIZE - off, y0 + a, z], [-1.0, 0.0, 0.0]),
+            Side::West => ([x0 + off, y0 + a, z], [1.0, 0.0, 0.0]),
+        };
+        lighting::light_at(grid, lights, p, n)
+    })
 }
 
 /// The wall strip of every column (structure of arrays, padded to a multiple of
@@ -171,8 +293,20 @@ struct Columns {
     base: Vec<i32>,
     /// Mip side − 1.
     vmask: Vec<i32>,
-    /// Light of the face, /256.
+    /// Light of the column (0..=255, /256).
     shade: Vec<i32>,
+    /// First and one-past-last decal row (equal where the column shows no decal).
+    d0: Vec<i32>,
+    d1: Vec<i32>,
+    /// Decal texture row at the current row's centre, 16.16, and its increment per row.
+    dvv: Vec<i32>,
+    ddv: Vec<i32>,
+    /// Start of the column's texels in `TextureSet::decals`.
+    dbase: Vec<i32>,
+    /// Decal mip side − 1.
+    dmask: Vec<i32>,
+    /// Panorama column of the column's azimuth (this frame).
+    az: Vec<i32>,
     /// View-axis depth of the wall (∞ where no face was found).
     depth: Vec<f32>,
 }
@@ -180,16 +314,54 @@ struct Columns {
 impl Columns {
     fn new(width: usize) -> Columns {
         let n = width.div_ceil(LANES) * LANES;
+        let z = || vec![0; n];
         Columns {
-            r0: vec![0; n],
-            r1: vec![0; n],
-            v: vec![0; n],
-            dv: vec![0; n],
-            base: vec![0; n],
-            vmask: vec![0; n],
-            shade: vec![0; n],
+            r0: z(),
+            r1: z(),
+            v: z(),
+            dv: z(),
+            base: z(),
+            vmask: z(),
+            shade: z(),
+            d0: z(),
+            d1: z(),
+            dvv: z(),
+            ddv: z(),
+            dbase: z(),
+            dmask: z(),
+            az: z(),
             depth: vec![f32::INFINITY; n],
         }
+    }
+}
+
+/// The sky as seen from a level eye: colour by azimuth (column) and tan(elevation) (row).
+struct Panorama {
+    /// log2 of the number of azimuth columns P (a power of two ≥ 4 W: ≤ one pixel each).
+    log2: u32,
+    /// Rows: row j covers tan(elevation) ∈ [j/f, (j + 1)/f).
+    rows: usize,
+    /// rows × P texels, row-major.
+    texels: Vec<u32>,
+}
+
+impl Panorama {
+    fn new(sky: &textures::SkyBox, width: usize, height: usize, focal: f32) -> Panorama {
+        let log2 = (4 * width.max(1)).next_power_of_two().trailing_zeros();
+        let p = 1usize << log2;
+        let rows = height.div_ceil(2) + 1;
+        let spread = (std::f32::consts::PI / p as f32).max(0.5 / focal);
+        let mut texels = Vec::with_capacity(rows * p);
+        for j in 0..rows {
+            let tan = (j as f32 + 0.5) / focal;
+            for i in 0..p {
+                let az = (i as f32 + 0.5) / p as f32 * std::f32::consts::TAU;
+                let rgb = sky.sample([az.cos(), az.sin(), tan], spread, 3);
+                let c = |k: usize| rgb[k].round().clamp(0.0, 255.0) as u8;
+                texels.push(textures::pack(c(0), c(1), c(2)));
+            }
+        }
+        Panorama { log2, rows, texels }
     }
 }
 
@@ -222,12 +394,16 @@ pub struct Renderer {
     focal: f32,
     /// Per column c: camera-space slope ((c + ½) − W/2) / f of its ray.
     col_slope: Vec<f32>,
+    /// Per column c: atan(slope) in degrees (azimuth of the column left of the view axis, negated).
+    col_angle: Vec<f32>,
+    /// Per column c (padded): 1 / √(1 + slope²), the ray's horizontal length inverse.
+    col_inv_len: Vec<f32>,
     /// Rows whose centre is at or above the horizon H/2: sky (or wall).
     sky_rows: usize,
-    /// Sky colour of each of those rows (a vertical gradient; there is no pitch).
-    sky: Vec<u32>,
     /// Per floor row r ≥ sky_rows: f / (r + ½ − H/2), so that distance = (eye − 1) · this.
     row_scale: Vec<f32>,
+    sky: Panorama,
+    textures: &'static TextureSet,
     columns: Columns,
     cells: CellTable,
     /// Sprite (depth, index) pairs sorted far-to-near.
@@ -235,27 +411,22 @@ pub struct Renderer {
 }
 
 impl Renderer {
-    /// A renderer for `width` × `height` frames (any size; 96 × 72 for the agent).
-    pub fn new(width: usize, height: usize) -> Renderer {
-        let focal = width as f32 / 2.0; // (W/2) / tan(45°)
+    /// A renderer for `width` × `height` frames (any size; 96 × 72 for the agent) that samples
+    /// `textures` ([`textures::shared`] for DeepMind Lab's, [`textures::procedural`] for the fallback).
+    pub fn new(width: usize, height: usize, textures: &'static TextureSet) -> Renderer {
+        let focal = (width as f32 / 2.0).max(0.5); // (W/2) / tan(45°)
         let half_w = width as f32 / 2.0;
         let half_h = height as f32 / 2.0;
-        let col_slope = (0..width)
+        let col_slope: Vec<f32> = (0..width)
             .map(|c| (c as f32 + 0.5 - half_w) / focal)
             .collect();
-        let sky_rows = height.div_ceil(2);
-        let sky = (0..sky_rows)
-            .map(|r| {
-                // Elevation of the row's centre; the skybox's up face starts at 45°.
-                let elevation = ((half_h - r as f32 - 0.5) / focal).atan().to_degrees();
-                let a = (elevation / 45.0).clamp(0.0, 1.0) * 0.6;
-                let c = |k: usize| {
-                    (textures::SKY_SIDE_RGB[k] * (1.0 - a) + textures::SKY_UP_RGB[k] * a).round()
-                        as u8
-                };
-                textures::pack(c(0), c(1), c(2))
-            })
+        let col_angle = col_slope.iter().map(|s| s.atan().to_degrees()).collect();
+        let mut col_inv_len: Vec<f32> = col_slope
+            .iter()
+            .map(|s| 1.0 / (1.0 + s * s).sqrt())
             .collect();
+        col_inv_len.resize(width.div_ceil(LANES) * LANES, 1.0);
+        let sky_rows = height.div_ceil(2);
         let row_scale = (sky_rows..height)
             .map(|r| focal / (r as f32 + 0.5 - half_h))
             .collect();
@@ -264,9 +435,12 @@ impl Renderer {
             height,
             focal,
             col_slope,
+            col_angle,
+            col_inv_len,
             sky_rows,
-            sky,
             row_scale,
+            sky: Panorama::new(&textures.sky, width, height, focal),
+            textures,
             columns: Columns::new(width),
             cells: CellTable::default(),
             order: Vec::with_capacity(64),
@@ -287,22 +461,14 @@ impl Renderer {
     ///
     /// # Panics
     /// If `out.len() != width · height · 3` (a caller bug, not a data error).
-    pub fn render(
-        &mut self,
-        grid: &Grid,
-        themes: &Themes,
-        camera: &Camera,
-        sprites: &[Sprite],
-        out: &mut [u8],
-    ) {
-        self.render_with(grid, themes, camera, sprites, out, true);
+    pub fn render(&mut self, scene: &Scene, camera: &Camera, sprites: &[Sprite], out: &mut [u8]) {
+        self.render_with(scene, camera, sprites, out, true);
     }
 
     /// [`Renderer::render`], optionally forcing the scalar row pass (to test it against SIMD).
     fn render_with(
         &mut self,
-        grid: &Grid,
-        themes: &Themes,
+        scene: &Scene,
         camera: &Camera,
         sprites: &[Sprite],
         out: &mut [u8],
@@ -319,7 +485,7 @@ impl Renderer {
         if w == 0 || h == 0 {
             return;
         }
-        self.cells.update(grid, themes);
+        self.cells.update(scene);
         let (sin, cos) = camera.yaw_deg.to_radians().sin_cos();
         let view = View {
             fwd: (cos, sin),
@@ -331,64 +497,91 @@ impl Renderer {
         self.sprites(&view, sprites, out);
     }
 
-    /// One ray per column: the wall strip's rows, texture column, mip and light.
+    /// One ray per column: the wall strip's rows, texture column, mip and light, the decal
+    /// strip where the face has one, and the column's sky azimuth.
     fn cast_columns(&mut self, view: &View) {
-        let (h, f) = (self.height, self.focal);
-        let half_h = h as f32 / 2.0;
+        let f = self.focal;
         let eye = view.camera.z;
-        let cells = &self.cells;
-        let cols = &mut self.columns;
-        let steps = 2 * (1usize << cells.shift) + 4;
+        let p = 1usize << self.sky.log2;
+        let yaw = if view.camera.yaw_deg.is_finite() {
+            view.camera.yaw_deg
+        } else {
+            0.0
+        };
+        let steps = 2 * (1usize << self.cells.shift) + 4;
         let origin = (view.camera.x, view.camera.y);
-        for (c, &s) in self.col_slope.iter().enumerate() {
+        for c in 0..self.width {
+            let s = self.col_slope[c];
+            let az = (yaw - self.col_angle[c]).rem_euclid(360.0) / 360.0 * p as f32;
+            self.columns.az[c] = (az as usize).min(p - 1) as i32;
             let ray = (view.fwd.0 + s * view.right.0, view.fwd.1 + s * view.right.1);
+            let cells = &self.cells;
             // SAFETY: `index` masks both coordinates to S − 1, so it is < S·S = sides.len().
             let sides = |x, y| unsafe { *cells.sides.get_unchecked(cells.index(x, y)) };
             // The map is enclosed by solid cells (the ring outside it included), so a face
             // is always found; None only for non-finite cameras.
             let Some(hit) = trace(sides, origin, ray, f32::INFINITY, steps) else {
+                let cols = &mut self.columns;
                 cols.depth[c] = f32::INFINITY;
                 (cols.r0[c], cols.r1[c]) = (0, 0);
+                (cols.d0[c], cols.d1[c]) = (0, 0);
                 continue;
             };
-            // The ray's forward component is 1, so t is the view-axis depth.
-            let t = hit.t.max(1e-3);
-            cols.depth[c] = t;
-            let inv = f / t;
-            let y_top = half_h - (WALL_HEIGHT - eye) * inv;
-            let y_bot = half_h + (eye - FLOOR_Z) * inv;
-            // Rows whose centre r + ½ lies in [y_top, y_bot).
-            cols.r0[c] = ((y_top - 0.5).ceil().max(0.0) as usize).min(h) as i32;
-            cols.r1[c] = ((y_bot - 0.5).ceil().max(0.0) as usize).min(h) as i32;
-            // Texture rows per screen row, and the mip level that matches it.
-            let dv = t / f * TEXELS_PER_UNIT;
-            // Across the face a column step moves t / (f·|r_n|) units, r_n the ray's component
-            // along the face normal (the ray's forward component is 1); the mip follows the
-            // geometric mean of both footprints, as on the floor.
-            let normal = match hit.facing {
-                Facing::East | Facing::West => ray.0,
-                Facing::North | Facing::South => ray.1,
-            };
-            let level = mip_level((dv * dv / normal.abs()).sqrt());
-            let size = TEX_SIZE >> level;
-            let cells_along = hit.along / CELL_SIZE;
-            let frac = cells_along - cells_along.floor();
-            // Left-to-right on screen = increasing u on every face.
-            let frac = match hit.facing {
-                Facing::East | Facing::South => frac,
-                Facing::West | Facing::North => 1.0 - frac,
-            };
-            let u = ((frac * size as f32) as usize).min(size - 1);
-            let wall = cells.walls[cells.index(hit.cell.0, hit.cell.1)] as usize;
-            cols.base[c] = (wall * TEX_STRIDE + MIP_OFFSETS[level] + u * size) as i32;
-            cols.vmask[c] = size as i32 - 1;
-            cols.shade[c] =
-                ((facing_shade(hit.facing) * cell_light(hit.cell.0, hit.cell.1)) >> 8) as i32;
-            // v (texels down from the top of the 100-high face) at row 0's centre, 16.16.
-            let v0 = (WALL_HEIGHT - eye + (0.5 - half_h) / inv) * TEXELS_PER_UNIT;
-            let scale = 65536.0 / (1u32 << level) as f32;
-            cols.v[c] = (v0 * scale) as i32;
-            cols.dv[c] = (dv * scale) as i32;
+            self.wall_column(c, &hit, ray, eye, f);
+        }
+    }
+
+    /// Fills column `c`'s wall strip (and decal strip) from its ray's hit.
+    fn wall_column(&mut self, c: usize, hit: &ray::Hit, ray: (f32, f32), eye: f32, f: f32) {
+        let h = self.height;
+        let half_h = h as f32 / 2.0;
+        let cells = &self.cells;
+        let cols = &mut self.columns;
+        // The ray's forward component is 1, so t is the view-axis depth.
+        let t = hit.t.max(1e-3);
+        cols.depth[c] = t;
+        let inv = f / t;
+        let y_top = half_h - (WALL_HEIGHT - eye) * inv;
+        let y_bot = half_h + (eye - FLOOR_Z) * inv;
+        // Rows whose centre r + ½ lies in [y_top, y_bot).
+        cols.r0[c] = pixel_row(y_top, h);
+        cols.r1[c] = pixel_row(y_bot, h);
+        // Texture rows per screen row, and the mip level that matches it.
+        let dv = t / f * TEXELS_PER_UNIT;
+        // Across the face a column step moves t / (f·|r_n|) units, r_n the ray's component
+        // along the face normal (the ray's forward component is 1); the mip follows the
+        // geometric mean of both footprints, as on the floor.
+        let (normal, along_dir) = match hit.facing {
+            Facing::East | Facing::West => (ray.0, ray.1),
+            Facing::North | Facing::South => (ray.1, ray.0),
+        };
+        let level = mip_level((dv * dv / normal.abs()).sqrt());
+        let size = TEX_SIZE >> level;
+        let cells_along = hit.along / CELL_SIZE;
+        let raw = cells_along - cells_along.floor();
+        // Left-to-right on screen = increasing u on every face.
+        let mirrored = matches!(hit.facing, Facing::West | Facing::North);
+        let frac = if mirrored { 1.0 - raw } else { raw };
+        let u = ((frac * size as f32) as usize).min(size - 1);
+        let cell = cells.index(hit.cell.0, hit.cell.1);
+        let wall = cells.walls[cell] as usize;
+        cols.base[c] = (wall * TEX_STRIDE + MIP_OFFSETS[level] + u * size) as i32;
+        cols.vmask[c] = size as i32 - 1;
+        let face = cell * 4 + side_index(side_of(hit.facing));
+        cols.shade[c] = face_light(&cells.wall_light[face], raw) as i32;
+        // v (texels down from the top of the 100-high face) at row 0's centre, 16.16.
+        let v0 = (WALL_HEIGHT - eye + (0.5 - half_h) / inv) * TEXELS_PER_UNIT;
+        let scale = 65536.0 / (1u32 << level) as f32;
+        cols.v[c] = (v0 * scale) as i32;
+        cols.dv[c] = (dv * scale) as i32;
+        (cols.d0[c], cols.d1[c]) = (0, 0);
+        let picture = cells.decal[face];
+        if picture != NO_DECAL {
+            let cell_start = cells_along.floor() * CELL_SIZE;
+            let strip = DecalStrip::new(t, hit.along - cell_start, normal, along_dir, mirrored);
+            if let Some(strip) = strip {
+                strip.write(cols, c, picture as usize, eye, f, h);
+            }
         }
     }
 
@@ -396,8 +589,9 @@ impl Renderer {
     fn floor_row(&self, view: &View, r: usize) -> FloorRow {
         let f = self.focal;
         let eye = (view.camera.z - FLOOR_Z).max(1e-3);
-        let dist = eye * self.row_scale[r - self.sky_rows]; // view-axis distance of the row's floor
-                                                            // World point under column c: camera + dist·(fwd + slope_c·right), linear in c.
+        // View-axis distance of the row's floor.
+        let dist = eye * self.row_scale[r - self.sky_rows];
+        // World point under column c: camera + dist·(fwd + slope_c·right), linear in c.
         let s0 = self.col_slope[0];
         let x0 = view.camera.x + dist * (view.fwd.0 + s0 * view.right.0);
         let y0 = view.camera.y + dist * (view.fwd.1 + s0 * view.right.1);
@@ -429,60 +623,90 @@ impl Renderer {
         self.compose_scalar(view, out);
     }
 
+    /// Sky texel of pixel (r, c), r < sky_rows: panorama row from the pixel's
+    /// tan(elevation) · f = (H/2 − r − ½) / |horizontal ray|.
+    #[inline(always)]
+    fn sky_texel(&self, r: usize, c: usize) -> u32 {
+        let up = self.height as f32 / 2.0 - r as f32 - 0.5;
+        let row = ((up * self.col_inv_len[c]) as i32).min(self.sky.rows as i32 - 1);
+        self.sky.texels[((row << self.sky.log2) | self.columns.az[c]) as usize]
+    }
+
     /// Scalar row pass; the reference for [`Renderer::compose_avx2`] (same integer ops).
     fn compose_scalar(&mut self, view: &View, out: &mut [u8]) {
         let w = self.width;
-        let tex = textures::textures();
-        // Moved out (no allocation) so that `floor_row` may borrow `self`; put back below.
-        let mut columns = std::mem::take(&mut self.columns);
-        let cols = &mut columns;
+        let tex = self.textures;
         let (shift, cmask) = (self.cells.shift as i32, (1i32 << self.cells.shift) - 1);
+        let qmask = (2i32 << self.cells.shift) - 1;
         for r in 0..self.height {
             let floor = (r >= self.sky_rows).then(|| self.floor_row(view, r));
             let ri = r as i32;
             for c in 0..w {
+                let cols = &self.columns;
                 let px = if cols.r0[c] <= ri && ri < cols.r1[c] {
-                    let t = cols.base[c] + ((cols.v[c] >> 16) & cols.vmask[c]);
-                    shade(tex.walls[t as usize], cols.shade[c] as u32)
+                    let texel = if cols.d0[c] <= ri && ri < cols.d1[c] {
+                        let t = cols.dbase[c] + ((cols.dvv[c] >> 16) & cols.dmask[c]);
+                        tex.decals[t as usize]
+                    } else {
+                        let t = cols.base[c] + ((cols.v[c] >> 16) & cols.vmask[c]);
+                        tex.walls[t as usize]
+                    };
+                    shade(texel, cols.shade[c] as u32)
                 } else if let Some(fr) = &floor {
                     let fx = fr.fx.wrapping_add((c as i32).wrapping_mul(fr.dfx));
                     let fy = fr.fy.wrapping_add((c as i32).wrapping_mul(fr.dfy));
                     let cell = (((fy >> 16) & cmask) << shift) | ((fx >> 16) & cmask);
+                    let quad = (((fy >> 15) & qmask) << (shift + 1)) | ((fx >> 15) & qmask);
                     let u = (fx >> fr.ushift) & fr.umask;
                     let v = (fy >> fr.ushift) & fr.umask;
-                    let entry = self.cells.floor_base[cell as usize];
-                    let base = (entry & ((1 << LIGHT_SHIFT) - 1)) as i32;
+                    let base = self.cells.floor_base[cell as usize] as i32;
                     let t = base + fr.off + ((v << fr.vshift) | u);
-                    shade(tex.floors[t as usize], entry >> LIGHT_SHIFT)
+                    let light = bilinear(
+                        self.cells.quads[quad as usize],
+                        (fx >> 7) & 0xFF,
+                        (fy >> 7) & 0xFF,
+                    );
+                    shade(tex.floors[t as usize], light)
                 } else {
-                    self.sky[r]
+                    self.sky_texel(r, c)
                 };
                 out[(r * w + c) * 3..][..3].copy_from_slice(&textures::unpack(px));
+            }
+            let cols = &mut self.columns;
+            for c in 0..w {
                 cols.v[c] = cols.v[c].wrapping_add(cols.dv[c]);
+                cols.dvv[c] = cols.dvv[c].wrapping_add(cols.ddv[c]);
             }
         }
-        self.columns = columns;
     }
 
-    /// AVX2 row pass: 8 pixels per step, masked gathers for wall and floor texels.
+    /// AVX2 row pass: 8 pixels per step, masked gathers for wall, decal, floor and sky texels.
     #[cfg(all(target_arch = "x86_64", target_feature = "avx2"))]
     #[target_feature(enable = "avx2")]
     unsafe fn compose_avx2(&mut self, view: &View, out: &mut [u8]) {
         use std::arch::x86_64::*;
         let w = self.width;
-        let tex = textures::textures();
-        let (walls, floors) = (
+        let tex = self.textures;
+        let (walls, floors, decals) = (
             tex.walls.as_ptr() as *const i32,
             tex.floors.as_ptr() as *const i32,
+            tex.decals.as_ptr() as *const i32,
         );
+        let sky_texels = self.sky.texels.as_ptr() as *const i32;
+        let sky_log2 = _mm_cvtsi32_si128(self.sky.log2 as i32);
+        let sky_last = _mm256_set1_epi32(self.sky.rows as i32 - 1);
         let floor_base = self.cells.floor_base.as_ptr() as *const i32;
+        let quads = self.cells.quads.as_ptr() as *const i32;
+        let half_h = self.height as f32 / 2.0;
         // Moved out (no allocation) so that `floor_row` may borrow `self`; put back below.
         let mut columns = std::mem::take(&mut self.columns);
         let cols = &mut columns;
         let shift = _mm_cvtsi32_si128(self.cells.shift as i32);
+        let qshift = _mm_cvtsi32_si128(self.cells.shift as i32 + 1);
         let cmask = _mm256_set1_epi32((1i32 << self.cells.shift) - 1);
+        let qmask = _mm256_set1_epi32((2i32 << self.cells.shift) - 1);
         let lane = _mm256_setr_epi32(0, 1, 2, 3, 4, 5, 6, 7);
-        let base_mask = _mm256_set1_epi32((1 << LIGHT_SHIFT) - 1);
+        let byte = _mm256_set1_epi32(0xFF);
         // `shade` on 8 texels at once (same integer ops).
         let shade8 = |texel: __m256i, s: __m256i| {
             let rb_mask = _mm256_set1_epi32(0x00FF_00FF);
@@ -492,6 +716,35 @@ impl Renderer {
             let g = _mm256_srli_epi32::<8>(_mm256_mullo_epi32(_mm256_and_si256(texel, g_mask), s));
             _mm256_or_si256(_mm256_and_si256(rb, rb_mask), _mm256_and_si256(g, g_mask))
         };
+        // `bilinear` on 8 quads at once (same integer ops).
+        let bilinear8 = |e: __m256i, fu: __m256i, fv: __m256i| {
+            let a = _mm256_and_si256(e, byte);
+            let b = _mm256_and_si256(_mm256_srli_epi32::<8>(e), byte);
+            let c = _mm256_and_si256(_mm256_srli_epi32::<16>(e), byte);
+            let d = _mm256_srli_epi32::<24>(e);
+            let bottom = _mm256_add_epi32(
+                _mm256_slli_epi32::<8>(a),
+                _mm256_mullo_epi32(_mm256_sub_epi32(b, a), fu),
+            );
+            let top = _mm256_add_epi32(
+                _mm256_slli_epi32::<8>(c),
+                _mm256_mullo_epi32(_mm256_sub_epi32(d, c), fu),
+            );
+            _mm256_srai_epi32::<16>(_mm256_add_epi32(
+                _mm256_slli_epi32::<8>(bottom),
+                _mm256_mullo_epi32(_mm256_sub_epi32(top, bottom), fv),
+            ))
+        };
+        // One load for 8 lanes when the first and last share an index (the indices are
+        // monotone in c, so then all do), a gather otherwise.
+        let fetch = |base: *const i32, idx: __m256i| {
+            let first = _mm256_cvtsi256_si32(idx);
+            if first == _mm256_extract_epi32::<7>(idx) {
+                _mm256_set1_epi32(*base.add(first as usize))
+            } else {
+                _mm256_i32gather_epi32::<4>(base, idx)
+            }
+        };
         // Per 128-bit lane: bytes R,G,B of its 4 pixels first, then 4 spare bytes; the
         // permute then joins the two lanes' 12 bytes into 24 contiguous ones.
         let pack3 = _mm256_setr_epi8(
@@ -500,10 +753,11 @@ impl Renderer {
         );
         let join = _mm256_setr_epi32(0, 1, 2, 4, 5, 6, 3, 7);
         let sixteen = _mm_cvtsi32_si128(16);
+        let fifteen = _mm_cvtsi32_si128(15);
         for r in 0..self.height {
             let floor = (r >= self.sky_rows).then(|| self.floor_row(view, r));
             let rv = _mm256_set1_epi32(r as i32);
-            let sky = _mm256_set1_epi32(self.sky[r.min(self.sky_rows.saturating_sub(1))] as i32);
+            let up = _mm256_set1_ps(half_h - r as f32 - 0.5);
             let (mut fx, mut fy, dfx8, dfy8, fmisc) = match &floor {
                 Some(fr) => (
                     _mm256_add_epi32(
@@ -534,34 +788,37 @@ impl Renderer {
                 let ld = |v: &Vec<i32>| _mm256_loadu_si256(v.as_ptr().add(c) as *const __m256i);
                 let (r0, r1) = (ld(&cols.r0), ld(&cols.r1));
                 let v = ld(&cols.v);
+                let dvv = ld(&cols.dvv);
                 // Wall iff r0 ≤ r < r1.
                 let wall =
                     _mm256_andnot_si256(_mm256_cmpgt_epi32(r0, rv), _mm256_cmpgt_epi32(r1, rv));
                 let wall_bits = _mm256_movemask_ps(_mm256_castsi256_ps(wall));
-                let mut px = sky;
+                let mut px = _mm256_setzero_si256();
                 if let Some((ushift, umask, vshift, off)) = fmisc {
                     if wall_bits != 0xFF {
                         let cell = _mm256_or_si256(
                             _mm256_sll_epi32(
-                                _mm256_and_si256(_mm256_srl_epi32(fy, sixteen), cmask),
+                                _mm256_and_si256(_mm256_srai_epi32::<16>(fy), cmask),
                                 shift,
                             ),
-                            _mm256_and_si256(_mm256_srl_epi32(fx, sixteen), cmask),
+                            _mm256_and_si256(_mm256_srai_epi32::<16>(fx), cmask),
                         );
-                        // The cell coordinates are monotone in c: if the first and last lane
-                        // share a cell, all do, and one scalar load replaces the gather.
-                        let first = _mm256_cvtsi256_si32(cell);
-                        let entry = if first == _mm256_extract_epi32::<7>(cell) {
-                            // SAFETY: cell < S·S = floor_base.len() (both coordinates masked).
-                            _mm256_set1_epi32(*floor_base.add(first as usize))
-                        } else {
-                            // SAFETY: as above, for every lane.
-                            _mm256_i32gather_epi32::<4>(floor_base, cell)
-                        };
-                        let light = _mm256_srli_epi32::<{ LIGHT_SHIFT as i32 }>(entry);
-                        let base = _mm256_and_si256(entry, base_mask);
-                        let u = _mm256_and_si256(_mm256_srl_epi32(fx, ushift), umask);
-                        let tv = _mm256_and_si256(_mm256_srl_epi32(fy, ushift), umask);
+                        let quad = _mm256_or_si256(
+                            _mm256_sll_epi32(
+                                _mm256_and_si256(_mm256_sra_epi32(fy, fifteen), qmask),
+                                qshift,
+                            ),
+                            _mm256_and_si256(_mm256_sra_epi32(fx, fifteen), qmask),
+                        );
+                        // SAFETY: cell < S·S = floor_base.len(), quad < 4·S·S = quads.len()
+                        // (every coordinate masked).
+                        let base = fetch(floor_base, cell);
+                        let corners = fetch(quads, quad);
+                        let fu = _mm256_and_si256(_mm256_srai_epi32::<7>(fx), byte);
+                        let fv = _mm256_and_si256(_mm256_srai_epi32::<7>(fy), byte);
+                        let light = bilinear8(corners, fu, fv);
+                        let u = _mm256_and_si256(_mm256_sra_epi32(fx, ushift), umask);
+                        let tv = _mm256_and_si256(_mm256_sra_epi32(fy, ushift), umask);
                         let t = _mm256_add_epi32(
                             _mm256_add_epi32(base, off),
                             _mm256_or_si256(_mm256_sll_epi32(tv, vshift), u),
@@ -571,6 +828,13 @@ impl Renderer {
                     }
                     fx = _mm256_add_epi32(fx, dfx8);
                     fy = _mm256_add_epi32(fy, dfy8);
+                } else if wall_bits != 0xFF {
+                    let inv_len = _mm256_loadu_ps(self.col_inv_len.as_ptr().add(c));
+                    let sky_row =
+                        _mm256_min_epi32(_mm256_cvttps_epi32(_mm256_mul_ps(up, inv_len)), sky_last);
+                    let idx = _mm256_or_si256(_mm256_sll_epi32(sky_row, sky_log2), ld(&cols.az));
+                    // SAFETY: row < rows and az < P, so idx < rows · P = texels.len().
+                    px = _mm256_i32gather_epi32::<4>(sky_texels, idx);
                 }
                 if wall_bits != 0 {
                     let t = _mm256_add_epi32(
@@ -579,12 +843,30 @@ impl Renderer {
                     );
                     // SAFETY: for wall lanes, base + (v & vmask) lies inside the column's mip;
                     // other lanes are not loaded (mask).
-                    let texel = _mm256_mask_i32gather_epi32::<4>(px, walls, t, wall);
+                    let mut texel = _mm256_mask_i32gather_epi32::<4>(px, walls, t, wall);
+                    let (d0, d1) = (ld(&cols.d0), ld(&cols.d1));
+                    let decal = _mm256_and_si256(
+                        wall,
+                        _mm256_andnot_si256(_mm256_cmpgt_epi32(d0, rv), _mm256_cmpgt_epi32(d1, rv)),
+                    );
+                    if _mm256_movemask_ps(_mm256_castsi256_ps(decal)) != 0 {
+                        let dt = _mm256_add_epi32(
+                            ld(&cols.dbase),
+                            _mm256_and_si256(_mm256_srai_epi32::<16>(dvv), ld(&cols.dmask)),
+                        );
+                        // SAFETY: for decal lanes, dbase + (dv & dmask) lies inside the
+                        // column's decal mip; other lanes are not loaded.
+                        texel = _mm256_mask_i32gather_epi32::<4>(texel, decals, dt, decal);
+                    }
                     px = _mm256_blendv_epi8(px, shade8(texel, ld(&cols.shade)), wall);
                 }
                 _mm256_storeu_si256(
                     cols.v.as_mut_ptr().add(c) as *mut __m256i,
                     _mm256_add_epi32(v, ld(&cols.dv)),
+                );
+                _mm256_storeu_si256(
+                    cols.dvv.as_mut_ptr().add(c) as *mut __m256i,
+                    _mm256_add_epi32(dvv, ld(&cols.ddv)),
                 );
                 let bytes = _mm256_permutevar8x32_epi32(_mm256_shuffle_epi8(px, pack3), join);
                 let dst = row.add(3 * c);
@@ -603,10 +885,27 @@ impl Renderer {
                 }
             }
         }
+        let _ = sixteen;
         self.columns = columns;
     }
 
-    /// Apples as camera-facing billboards, far to near, hidden behind nearer walls.
+    /// Light (0..=255) of the floor at world (x, y), bilinear like the row pass.
+    fn floor_light(&self, x: f32, y: f32) -> u32 {
+        if !(x.is_finite() && y.is_finite()) {
+            return 255;
+        }
+        let (fx, fy) = ((x * FIXED) as i32, (y * FIXED) as i32);
+        let qmask = (2i32 << self.cells.shift) - 1;
+        let quad = (((fy >> 15) & qmask) << (self.cells.shift + 1)) | ((fx >> 15) & qmask);
+        bilinear(
+            self.cells.quads[quad as usize],
+            (fx >> 7) & 0xFF,
+            (fy >> 7) & 0xFF,
+        )
+    }
+
+    /// Apples as camera-facing billboards, far to near, hidden behind nearer walls, lit by
+    /// the floor light under them (Quake III lights item models from the map's light grid).
     fn sprites(&mut self, view: &View, sprites: &[Sprite], out: &mut [u8]) {
         let (w, h, f) = (self.width, self.height, self.focal);
         let (half_w, half_h) = (w as f32 / 2.0, h as f32 / 2.0);
@@ -620,20 +919,19 @@ impl Renderer {
         }
         self.order
             .sort_unstable_by(|a, b| b.0.total_cmp(&a.0).then(a.1.cmp(&b.1)));
-        let apple = &textures::textures().apple;
+        let apple = &self.textures.apple;
         let n = APPLE_SIZE;
         for &(depth, i) in &self.order {
             let s = &sprites[i as usize];
+            let light = self.floor_light(s.x, s.y);
             let lateral = (s.x - cam.x) * view.right.0 + (s.y - cam.y) * view.right.1;
             let inv = f / depth;
             let x0 = half_w + (lateral - 0.5 * s.width) * inv;
             let x1 = half_w + (lateral + 0.5 * s.width) * inv;
             let y0 = half_h - (s.z + s.height - cam.z) * inv;
             let y1 = half_h - (s.z - cam.z) * inv;
-            let c0 = ((x0 - 0.5).ceil().max(0.0) as usize).min(w);
-            let c1 = ((x1 - 0.5).ceil().max(0.0) as usize).min(w);
-            let r0 = ((y0 - 0.5).ceil().max(0.0) as usize).min(h);
-            let r1 = ((y1 - 0.5).ceil().max(0.0) as usize).min(h);
+            let (c0, c1) = (pixel_row(x0, w) as usize, pixel_row(x1, w) as usize);
+            let (r0, r1) = (pixel_row(y0, h) as usize, pixel_row(y1, h) as usize);
             let (du, dv) = (n as f32 / (x1 - x0), n as f32 / (y1 - y0));
             for c in c0..c1 {
                 if depth >= self.columns.depth[c] {
@@ -645,11 +943,85 @@ impl Renderer {
                     let v = (((r as f32 + 0.5 - y0) * dv) as usize).min(n - 1);
                     let px = column[v];
                     if px & OPAQUE != 0 {
-                        out[(r * w + c) * 3..][..3].copy_from_slice(&textures::unpack(px));
+                        let lit = shade(px & !OPAQUE, light);
+                        out[(r * w + c) * 3..][..3].copy_from_slice(&textures::unpack(lit));
                     }
                 }
             }
         }
+    }
+}
+
+/// The first pixel row (or column) whose centre lies at or below screen coordinate `y`,
+/// clamped to 0..=n: rows [pixel_row(a), pixel_row(b)) have centres in [a, b).
+#[inline(always)]
+fn pixel_row(y: f32, n: usize) -> i32 {
+    ((y - 0.5).ceil().max(0.0) as usize).min(n) as i32
+}
+
+/// Light of a wall column at fraction `along` ∈ [0, 1) of its face (west→east or
+/// south→north), piecewise linear between the face's samples.
+#[inline(always)]
+fn face_light(samples: &[u8; WALL_SAMPLES], along: f32) -> u32 {
+    let pos = (along * (WALL_SAMPLES - 1) as f32).clamp(0.0, (WALL_SAMPLES - 1) as f32);
+    let i = (pos as usize).min(WALL_SAMPLES - 2);
+    let t = pos - i as f32;
+    let (a, b) = (samples[i] as f32, samples[i + 1] as f32);
+    (a + (b - a) * t).round() as u32
+}
+
+/// Where a column's ray meets the decal square, 2 units in front of its wall.
+struct DecalStrip {
+    /// View-axis depth of the decal plane.
+    t: f32,
+    /// Position across the picture, 0 = its left edge on screen.
+    u: f32,
+    /// |ray component along the face normal| (the forward component is 1).
+    normal: f32,
+}
+
+impl DecalStrip {
+    /// The strip for a wall hit at depth `t`, `along` units into its 100-wide face, or None
+    /// where the ray passes beside the picture. `normal` / `along_dir` are the ray's
+    /// components across / along the face; `mirrored` as for the wall's u.
+    fn new(t: f32, along: f32, normal: f32, along_dir: f32, mirrored: bool) -> Option<DecalStrip> {
+        let n = normal.abs();
+        if n < 1e-4 {
+            return None;
+        }
+        let back = DECAL_OFFSET / n;
+        let td = t - back;
+        let a = along - back * along_dir;
+        let x = (a - (CELL_SIZE - DECAL_SIZE_UNITS) / 2.0) / DECAL_SIZE_UNITS;
+        if td < NEAR || !(0.0..1.0).contains(&x) {
+            return None;
+        }
+        let u = if mirrored { 1.0 - x } else { x };
+        Some(DecalStrip {
+            t: td,
+            u,
+            normal: n,
+        })
+    }
+
+    /// Writes picture `picture`'s strip into column `c`.
+    fn write(&self, cols: &mut Columns, c: usize, picture: usize, eye: f32, f: f32, h: usize) {
+        let half_h = h as f32 / 2.0;
+        let inv = f / self.t;
+        let top = DECAL_CENTRE_Z + DECAL_SIZE_UNITS / 2.0;
+        let bottom = DECAL_CENTRE_Z - DECAL_SIZE_UNITS / 2.0;
+        cols.d0[c] = pixel_row(half_h - (top - eye) * inv, h);
+        cols.d1[c] = pixel_row(half_h - (bottom - eye) * inv, h);
+        let dv = self.t / f * DECAL_TEXELS_PER_UNIT;
+        let level = mip_level((dv * dv / self.normal).sqrt()).min(DECAL_MIP_LEVELS - 1);
+        let size = DECAL_SIZE >> level;
+        let u = ((self.u * size as f32) as usize).min(size - 1);
+        cols.dbase[c] = (picture * DECAL_STRIDE + DECAL_MIP_OFFSETS[level] + u * size) as i32;
+        cols.dmask[c] = size as i32 - 1;
+        let v0 = (top - eye + (0.5 - half_h) / inv) * DECAL_TEXELS_PER_UNIT;
+        let scale = 65536.0 / (1u32 << level) as f32;
+        cols.dvv[c] = (v0 * scale) as i32;
+        cols.ddv[c] = (dv * scale) as i32;
     }
 }
 
@@ -678,6 +1050,28 @@ fn mip_level(texels: f32) -> usize {
 mod tests {
     use super::*;
     use crate::geometry::Theme;
+    use rand::SeedableRng;
+
+    /// A renderer on the procedural fallback textures: these tests check geometry and must
+    /// not depend on an installed labmaze wheel (the asset-backed tests are below).
+    fn renderer(w: usize, h: usize) -> Renderer {
+        Renderer::new(w, h, textures::procedural())
+    }
+
+    /// The lights DeepMind Lab would place in `grid` (fixed intensities seed).
+    fn lights(grid: &Grid) -> Vec<Light> {
+        lighting::place(grid, &mut rand_pcg::Pcg64::seed_from_u64(0))
+    }
+
+    /// A scene with the grid's lights and no decals.
+    fn scene<'a>(grid: &'a Grid, themes: &'a Themes, lights: &'a [Light]) -> Scene<'a> {
+        Scene {
+            grid,
+            themes,
+            decals: &[],
+            lights,
+        }
+    }
 
     const EYE: f32 = 51.0;
 
@@ -701,9 +1095,10 @@ mod tests {
     }
 
     fn frame(grid: &Grid, w: usize, h: usize, cam: Camera, sprites: &[Sprite]) -> Vec<u8> {
-        let mut r = Renderer::new(w, h);
+        let mut r = renderer(w, h);
         let mut out = vec![0u8; w * h * 3];
-        r.render(grid, &Themes::all_default(), &cam, sprites, &mut out);
+        let (themes, lights) = (Themes::all_default(), lights(grid));
+        r.render(&scene(grid, &themes, &lights), &cam, sprites, &mut out);
         out
     }
 
@@ -870,11 +1265,10 @@ mod tests {
         let (w, h) = (96, 72);
         // Camera in row 5: north (row 1, red) is 4 cells away, south (row 7, green) 2.
         let (x, y) = grid.cell_centre(5, 1);
-        let mut r = Renderer::new(w, h);
+        let mut r = renderer(w, h);
         let mut img = vec![0u8; w * h * 3];
         r.render(
-            &grid,
-            &themes,
+            &scene(&grid, &themes, &lights(&grid)),
             &Camera {
                 x,
                 y,
@@ -892,8 +1286,7 @@ mod tests {
         let is_red = |p: [u8; 3]| p[0] as u32 > 2 * p[1] as u32;
         let north_rows = (0..h).filter(|&r| is_red(px(&img, w, r, w / 2))).count();
         r.render(
-            &grid,
-            &themes,
+            &scene(&grid, &themes, &lights(&grid)),
             &Camera {
                 x,
                 y,
@@ -934,12 +1327,16 @@ mod tests {
             yaw_deg: 17.0,
         };
         let a = frame(&grid, 96, 72, cam, &sprites);
-        let mut r = Renderer::new(96, 72);
+        let mut r = renderer(96, 72);
         let mut b = vec![0u8; a.len()];
-        r.render(&grid, &Themes::all_default(), &cam, &sprites, &mut b);
         r.render(
-            &grid,
-            &Themes::all_default(),
+            &scene(&grid, &Themes::all_default(), &lights(&grid)),
+            &cam,
+            &sprites,
+            &mut b,
+        );
+        r.render(
+            &scene(&grid, &Themes::all_default(), &lights(&grid)),
             &Camera {
                 yaw_deg: 200.0,
                 ..cam
@@ -947,7 +1344,12 @@ mod tests {
             &[],
             &mut b,
         );
-        r.render(&grid, &Themes::all_default(), &cam, &sprites, &mut b);
+        r.render(
+            &scene(&grid, &Themes::all_default(), &lights(&grid)),
+            &cam,
+            &sprites,
+            &mut b,
+        );
         assert!(a == b, "re-rendering the same view changed the bytes");
     }
 
@@ -964,7 +1366,7 @@ mod tests {
             height: 30.0,
         }];
         for (w, h) in [(96, 72), (17, 13), (384, 288), (9, 7)] {
-            let mut r = Renderer::new(w, h);
+            let mut r = renderer(w, h);
             let (mut a, mut b) = (vec![0u8; w * h * 3], vec![1u8; w * h * 3]);
             for i in 0..12 {
                 let cam = Camera {
@@ -973,8 +1375,20 @@ mod tests {
                     z: EYE,
                     yaw_deg: 31.0 * i as f32,
                 };
-                r.render_with(&grid, &themes, &cam, &sprites, &mut a, true);
-                r.render_with(&grid, &themes, &cam, &sprites, &mut b, false);
+                r.render_with(
+                    &scene(&grid, &themes, &lights(&grid)),
+                    &cam,
+                    &sprites,
+                    &mut a,
+                    true,
+                );
+                r.render_with(
+                    &scene(&grid, &themes, &lights(&grid)),
+                    &cam,
+                    &sprites,
+                    &mut b,
+                    false,
+                );
                 assert!(a == b, "{w}×{h} view {i}: SIMD and scalar differ");
             }
         }
@@ -999,7 +1413,7 @@ mod tests {
             };
         }
         let (w, h) = (96, 72);
-        let mut r = Renderer::new(w, h);
+        let mut r = renderer(w, h);
         let mut img = vec![0u8; w * h * 3];
         let open: Vec<(usize, usize)> = (0..m.height)
             .flat_map(|row| (0..m.width).map(move |col| (row, col)))
@@ -1014,7 +1428,7 @@ mod tests {
                 z: EYE,
                 yaw_deg: i as f32 * 47.0,
             };
-            r.render(&grid, &themes, &cam, &[], &mut img);
+            r.render(&scene(&grid, &themes, &lights(&grid)), &cam, &[], &mut img);
             assert!(
                 img.chunks(3).all(|p| p != [0, 0, 0]),
                 "black pixel from cell ({row}, {col})"
@@ -1120,20 +1534,29 @@ mod tests {
                     z: EYE,
                     yaw_deg: yaw,
                 };
-                let mut r = Renderer::new(w, h);
+                let mut r = renderer(w, h);
                 // Two sentinel fills: a pixel the renderer skipped keeps its sentinel.
                 let mut a = vec![0u8; w * h * 3];
                 let mut b = vec![255u8; w * h * 3];
-                r.render(&grid, &Themes::all_default(), &cam, &sprites, &mut a);
-                r.render(&grid, &Themes::all_default(), &cam, &sprites, &mut b);
+                r.render(
+                    &scene(&grid, &Themes::all_default(), &lights(&grid)),
+                    &cam,
+                    &sprites,
+                    &mut a,
+                );
+                r.render(
+                    &scene(&grid, &Themes::all_default(), &lights(&grid)),
+                    &cam,
+                    &sprites,
+                    &mut b,
+                );
                 assert!(a == b, "{w}×{h} yaw {yaw}: some pixel was not written");
             }
         }
         // Degenerate sizes and cameras do not panic.
-        let mut r = Renderer::new(0, 0);
+        let mut r = renderer(0, 0);
         r.render(
-            &grid,
-            &Themes::all_default(),
+            &scene(&grid, &Themes::all_default(), &lights(&grid)),
             &Camera {
                 x: 0.0,
                 y: 0.0,
@@ -1144,7 +1567,7 @@ mod tests {
             &mut [],
         );
         let mut out = vec![0u8; 17 * 13 * 3];
-        let mut r = Renderer::new(17, 13);
+        let mut r = renderer(17, 13);
         for cam in [
             Camera {
                 x: -500.0,
@@ -1165,7 +1588,12 @@ mod tests {
                 yaw_deg: 1e9,
             },
         ] {
-            r.render(&grid, &Themes::all_default(), &cam, &sprites, &mut out);
+            r.render(
+                &scene(&grid, &Themes::all_default(), &lights(&grid)),
+                &cam,
+                &sprites,
+                &mut out,
+            );
         }
     }
 }

@@ -1,14 +1,27 @@
-//! The MISHMASH texture set (ENV_SPEC §4) as small procedural images: DMLab's
-//! 1024² PNGs are not shipped, so every floor and wall is a tileable brick/tile
-//! pattern whose mean colour equals the measured mean of the original
-//! (`data/texture_mean_colors.json`), plus the apple sprite and the sky colours.
+//! The images the renderer samples: the MISHMASH floor and wall textures (ENV_SPEC §4),
+//! the `lg_sky_03` skybox (ENV_SPEC §3), the 80 wall decals and the apple sprite.
+//!
+//! **Where they come from.** [`shared`] decodes DeepMind Lab's own textures and sky faces
+//! from the labmaze wheel that `tools/setup.sh` installs ([`crate::assets`]), once per
+//! process, box-filtered from 1024² to 64² (floors, walls) and 256² (sky faces). If they are
+//! missing it returns the [`AssetError`] that says how to install them; nothing falls back
+//! silently. [`procedural`] is the **documented fallback**: tileable brick/tile patterns with
+//! each original's measured mean colour (`data/texture_mean_colors.json`) and a two-colour
+//! gradient sky, for tests of geometry that must not depend on an installed wheel and for
+//! callers that ask for it by name. DeepMind Lab's decal images
+//! (`decal/lab_games/dec_img_style0{1..4}_{001..020}`) are not shipped anywhere we can use,
+//! so both sets carry the same 80 pictures that [`crate::decals`] draws.
 //!
 //! Texels are packed `u32` = R | G << 8 | B << 16 (| alpha << 24 for the apple).
-//! Each texture is 64 × 64 with a box-filtered mip chain down to 1 × 1, all levels
-//! in one slice ([`MIP_OFFSETS`]); floors are stored row-major (`v · size + u`),
-//! walls column-major (`u · size + v`) so that a wall column is contiguous.
+//! Each floor/wall texture is 64 × 64 with a box-filtered mip chain down to 1 × 1, all levels
+//! in one slice ([`MIP_OFFSETS`]); floors are stored row-major (`v · size + u`), walls and
+//! decals column-major (`u · size + v`) so that a wall column is contiguous.
 
-use std::sync::LazyLock;
+use std::path::Path;
+use std::sync::{LazyLock, OnceLock};
+
+use crate::assets::{self, AssetError, Image};
+use crate::decals::{self, DECAL_LOG2, DECAL_PICTURES};
 
 /// The 20 MISHMASH floor textures, in `texture_sets.lua` order (ENV_SPEC §4); index 0 is the default floor.
 pub const FLOOR_NAMES: [&str; 20] = [
@@ -126,21 +139,320 @@ pub const APPLE_SIZE: usize = 32;
 /// Alpha bit of an opaque apple texel.
 pub const OPAQUE: u32 = 0xFF00_0000;
 
-/// All generated images, built once on first use.
+/// Side of a decal picture at mip level 0 (32 × 32 texels over its 32 × 32 units).
+pub const DECAL_SIZE: usize = 1 << DECAL_LOG2;
+/// Mip levels of a decal: 32, 16, …, 1.
+pub const DECAL_MIP_LEVELS: usize = DECAL_LOG2 as usize + 1;
+/// Start of decal mip level `l` inside one decal's slice.
+pub const DECAL_MIP_OFFSETS: [usize; DECAL_MIP_LEVELS] = [0, 1024, 1280, 1344, 1360, 1364];
+/// Texels of one decal with all its mips.
+pub const DECAL_STRIDE: usize = 1365;
+/// Side of a sky face as stored (box-filtered from the 1024² PNGs).
+pub const SKY_FACE_SIZE: usize = 256;
+
+/// Where a [`TextureSet`] came from.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub enum TextureSource {
+    /// DeepMind Lab's images, decoded from this directory.
+    Assets(std::path::PathBuf),
+    /// The procedural look-alikes ([`procedural`]).
+    Procedural,
+}
+
+/// Every image the renderer samples, built once per process.
 pub struct TextureSet {
     /// 20 floors × [`TEX_STRIDE`], row-major mips.
     pub floors: Vec<u32>,
     /// 20 walls × [`TEX_STRIDE`], column-major mips.
     pub walls: Vec<u32>,
+    /// [`DECAL_PICTURES`] decals × [`DECAL_STRIDE`], column-major mips.
+    pub decals: Vec<u32>,
+    /// The skybox (`lg_sky_03`).
+    pub sky: SkyBox,
     /// [`APPLE_SIZE`]² column-major RGBA (u = 0 left, v = 0 top; alpha 0 = transparent).
     pub apple: Vec<u32>,
+    /// Assets directory or the procedural fallback.
+    pub source: TextureSource,
 }
 
-static TEXTURES: LazyLock<TextureSet> = LazyLock::new(build);
+static REAL: OnceLock<Result<TextureSet, AssetError>> = OnceLock::new();
+static PROCEDURAL: LazyLock<TextureSet> = LazyLock::new(build_procedural);
 
-/// The shared texture set (generated on the first call, a few milliseconds).
-pub fn textures() -> &'static TextureSet {
-    &TEXTURES
+/// DeepMind Lab's textures and sky, decoded on the first call from the directory
+/// [`assets::locate`] finds, and cached for the process (the error too).
+pub fn shared() -> Result<&'static TextureSet, AssetError> {
+    REAL.get_or_init(|| assets::locate().and_then(|dir| from_assets(&dir)))
+        .as_ref()
+        .map_err(Clone::clone)
+}
+
+/// The documented fallback: procedural look-alikes with the originals' mean colours and a
+/// gradient sky (module header). Never used unless asked for.
+pub fn procedural() -> &'static TextureSet {
+    &PROCEDURAL
+}
+
+/// The asset file of a MISHMASH texture: `lg_style_01_floor_orange` → `style_01/floor_orange_d.png`.
+pub fn asset_file(name: &str) -> String {
+    let rest = name.strip_prefix("lg_").unwrap_or(name);
+    let (style, texture) = rest.split_at(rest.len().min(8));
+    format!("{style}/{}_d.png", texture.trim_start_matches('_'))
+}
+
+/// Decodes the textures and sky faces from an assets directory (uncached; see [`shared`]).
+pub fn from_assets(dir: &Path) -> Result<TextureSet, AssetError> {
+    use rayon::prelude::*;
+    let load = |name: &&str| -> Result<Vec<[u8; 3]>, AssetError> {
+        let file = asset_file(name);
+        let img = assets::decode_png(dir, &file)?;
+        let small = img
+            .box_downsample(TEX_SIZE)
+            .map_err(|reason| AssetError::Decode {
+                path: dir.join(&file),
+                reason,
+            })?;
+        Ok(small.rgb)
+    };
+    let floors: Vec<_> = FLOOR_NAMES.par_iter().map(load).collect::<Result<_, _>>()?;
+    let walls: Vec<_> = WALL_NAMES.par_iter().map(load).collect::<Result<_, _>>()?;
+    let sky = SkyBox::from_assets(dir, SKY_DIR)?;
+    Ok(assemble(
+        &floors,
+        &walls,
+        sky,
+        TextureSource::Assets(dir.to_path_buf()),
+    ))
+}
+
+/// Packs decoded 64² floors and walls (row-major RGB) with the decals and the apple.
+fn assemble(
+    floors: &[Vec<[u8; 3]>],
+    walls: &[Vec<[u8; 3]>],
+    sky: SkyBox,
+    source: TextureSource,
+) -> TextureSet {
+    let mut packed_floors = Vec::with_capacity(floors.len() * TEX_STRIDE);
+    for img in floors {
+        pack_mips(&mips(img, TEX_SIZE), TEX_SIZE, false, &mut packed_floors);
+    }
+    let mut packed_walls = Vec::with_capacity(walls.len() * TEX_STRIDE);
+    for img in walls {
+        pack_mips(&mips(img, TEX_SIZE), TEX_SIZE, true, &mut packed_walls);
+    }
+    let mut packed_decals = Vec::with_capacity(DECAL_PICTURES * DECAL_STRIDE);
+    for k in 0..DECAL_PICTURES {
+        let img = decals::picture(k);
+        pack_mips(
+            &mips(&img, DECAL_SIZE),
+            DECAL_SIZE,
+            true,
+            &mut packed_decals,
+        );
+    }
+    TextureSet {
+        floors: packed_floors,
+        walls: packed_walls,
+        decals: packed_decals,
+        sky,
+        apple: apple(),
+        source,
+    }
+}
+
+/// The skybox of the stage and test tasks: `map/lab_games/sky/lg_sky_03` [MKMAP] = labmaze `sky_03/`.
+pub const SKY_DIR: &str = "sky_03";
+
+/// A face of Quake III's skybox, named by its file suffix.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub enum SkyFace {
+    /// `rt`: the +x (east) face.
+    Rt,
+    /// `bk`: the +y (north) face.
+    Bk,
+    /// `lf`: the −x (west) face.
+    Lf,
+    /// `ft`: the −y (south) face.
+    Ft,
+    /// `up`: the +z face (image top towards −x, image right towards −y).
+    Up,
+}
+
+impl SkyFace {
+    /// The five faces that can be seen (`dn` is always below the floor).
+    pub const ALL: [SkyFace; 5] = [
+        SkyFace::Rt,
+        SkyFace::Bk,
+        SkyFace::Lf,
+        SkyFace::Ft,
+        SkyFace::Up,
+    ];
+
+    /// File suffix (`rt.png` …).
+    pub fn suffix(self) -> &'static str {
+        match self {
+            SkyFace::Rt => "rt",
+            SkyFace::Bk => "bk",
+            SkyFace::Lf => "lf",
+            SkyFace::Ft => "ft",
+            SkyFace::Up => "up",
+        }
+    }
+
+    /// Which face a view direction (x east, y north, z up) meets, and where: (face, u, v)
+    /// with u ∈ [0, 1] left → right and v ∈ [0, 1] top → bottom of the face's image.
+    ///
+    /// Quake III's `MakeSkyVec` (ioquake3 `tr_sky.c`) maps face coordinates s, t ∈ [−1, 1]
+    /// of box side `axis` to a direction through `st_to_vec`, and `DrawSkyBox` draws side
+    /// `axis` with `outerbox[sky_texorder[axis]]`, `sky_texorder = {0, 2, 1, 3, 4, 5}`, the
+    /// boxes loaded in suffix order `{rt, bk, lf, ft, up, dn}` (`tr_shader.c` `ParseSkyParms`);
+    /// image u = (s + 1)/2, v = 1 − (t + 1)/2. Quake's axes are ours (x = yaw 0, y = yaw 90,
+    /// z up), so: rt = (1, −s, t), lf = (−1, s, t), bk = (s, 1, t), ft = (−s, −1, t),
+    /// up = (−t, −s, 1). This is the inverse of those maps. Directions below the horizon
+    /// fold onto the sides (the floor always hides them).
+    pub fn locate(d: [f32; 3]) -> (SkyFace, f32, f32) {
+        let [x, y, z] = d;
+        let (ax, ay) = (x.abs(), y.abs());
+        let half = |a: f32| (0.5 * (1.0 + a)).clamp(0.0, 1.0);
+        if z > ax && z > ay {
+            // up: x = −t·z, y = −s·z.
+            return (SkyFace::Up, half(-y / z), 1.0 - half(-x / z));
+        }
+        let z = z.max(0.0);
+        if ax >= ay {
+            if x > 0.0 {
+                (SkyFace::Rt, half(-y / ax), 1.0 - half(z / ax))
+            } else {
+                (SkyFace::Lf, half(y / ax), 1.0 - half(z / ax))
+            }
+        } else if y > 0.0 {
+            (SkyFace::Bk, half(x / ay), 1.0 - half(z / ay))
+        } else {
+            (SkyFace::Ft, half(-x / ay), 1.0 - half(z / ay))
+        }
+    }
+}
+
+/// The five visible faces of a skybox, each with a box-filtered mip chain (row-major RGB).
+pub struct SkyBox {
+    /// Per face in [`SkyFace::ALL`] order: levels of side [`SKY_FACE_SIZE`] >> l.
+    faces: Vec<Vec<Vec<[u8; 3]>>>,
+}
+
+impl SkyBox {
+    /// Decodes `dir/<sky>/{rt,bk,lf,ft,up}.png`.
+    pub fn from_assets(dir: &Path, sky: &str) -> Result<SkyBox, AssetError> {
+        let mut faces = Vec::with_capacity(5);
+        for face in SkyFace::ALL {
+            let file = format!("{sky}/{}.png", face.suffix());
+            let img = assets::decode_png(dir, &file)?;
+            let small = img
+                .box_downsample(SKY_FACE_SIZE)
+                .map_err(|reason| AssetError::Decode {
+                    path: dir.join(&file),
+                    reason,
+                })?;
+            faces.push(Self::chain(small));
+        }
+        Ok(SkyBox { faces })
+    }
+
+    /// A skybox from five square images of side [`SKY_FACE_SIZE`] in [`SkyFace::ALL`] order.
+    pub fn from_images(images: [Image; 5]) -> SkyBox {
+        SkyBox {
+            faces: images.into_iter().map(Self::chain).collect(),
+        }
+    }
+
+    fn chain(level0: Image) -> Vec<Vec<[u8; 3]>> {
+        let mut levels = vec![level0.rgb];
+        let mut side = level0.width;
+        while side > 8 {
+            let prev = levels.last().expect("level 0 is there");
+            levels.push(halve(prev, side));
+            side /= 2;
+        }
+        levels
+    }
+
+    /// Mean colour over `n`² sub-directions of the cone of half-width `spread` (radians)
+    /// around `d`, from the mip whose texels are about `spread / n` wide.
+    pub fn sample(&self, d: [f32; 3], spread: f32, n: usize) -> [f32; 3] {
+        let [x, y, z] = d;
+        let len = (x * x + y * y + z * z).sqrt().max(1e-9);
+        let d = [x / len, y / len, z / len];
+        // Two directions across d: horizontal (−y, x) and up-ish (their cross product).
+        let h = {
+            let l = (d[0] * d[0] + d[1] * d[1]).sqrt().max(1e-6);
+            [-d[1] / l, d[0] / l, 0.0]
+        };
+        let v = [-d[2] * h[1], d[2] * h[0], d[0] * h[1] - d[1] * h[0]];
+        // A face texel at level l spans about 2 / (S >> l) radians near the face centre.
+        let want = (2.0 * spread / n as f32).max(1e-6);
+        let levels = self.faces[0].len();
+        let mut level = 0;
+        while level + 1 < levels && 2.0 / ((SKY_FACE_SIZE >> (level + 1)) as f32) <= want {
+            level += 1;
+        }
+        let mut sum = [0f32; 3];
+        for i in 0..n {
+            for j in 0..n {
+                let a = spread * (2.0 * (i as f32 + 0.5) / n as f32 - 1.0);
+                let b = spread * (2.0 * (j as f32 + 0.5) / n as f32 - 1.0);
+                let dir = [
+                    d[0] + a * h[0] + b * v[0],
+                    d[1] + a * h[1] + b * v[1],
+                    d[2] + a * h[2] + b * v[2],
+                ];
+                let texel = self.texel(dir, level);
+                for c in 0..3 {
+                    sum[c] += texel[c] as f32;
+                }
+            }
+        }
+        sum.map(|s| s / (n * n) as f32)
+    }
+
+    /// Nearest texel of mip `level` in direction `d`.
+    pub fn texel(&self, d: [f32; 3], level: usize) -> [u8; 3] {
+        let (face, u, v) = SkyFace::locate(d);
+        let k = SkyFace::ALL.iter().position(|&f| f == face).unwrap_or(0);
+        let side = SKY_FACE_SIZE >> level;
+        let col = ((u * side as f32) as usize).min(side - 1);
+        let row = ((v * side as f32) as usize).min(side - 1);
+        self.faces[k][level][row * side + col]
+    }
+
+    /// Mean colour of a face's image.
+    pub fn face_mean(&self, face: SkyFace) -> [f32; 3] {
+        let k = SkyFace::ALL.iter().position(|&f| f == face).unwrap_or(0);
+        let last = self.faces[k].last().expect("a level");
+        let mut sum = [0f32; 3];
+        for p in last {
+            for c in 0..3 {
+                sum[c] += p[c] as f32;
+            }
+        }
+        sum.map(|s| s / last.len() as f32)
+    }
+}
+
+/// One box-filter halving of a square row-major image of side `side`.
+fn halve(prev: &[[u8; 3]], side: usize) -> Vec<[u8; 3]> {
+    let half = side / 2;
+    (0..half * half)
+        .map(|i| {
+            let (x, y) = (2 * (i % half), 2 * (i / half));
+            let mut px = [0u8; 3];
+            for (c, p) in px.iter_mut().enumerate() {
+                let s: u32 = [(x, y), (x + 1, y), (x, y + 1), (x + 1, y + 1)]
+                    .iter()
+                    .map(|&(a, b)| prev[b * side + a][c] as u32)
+                    .sum();
+                *p = ((s + 2) / 4) as u8;
+            }
+            px
+        })
+        .collect()
 }
 
 /// Packs 8-bit channels into a texel.
@@ -272,39 +584,25 @@ fn image(blocks: &Blocks, mean: [f32; 3], seed: u32) -> Vec<[u8; 3]> {
     out
 }
 
-/// Box-filtered mip chain of a row-major 64² image, all levels concatenated ([`MIP_OFFSETS`]).
-fn mips(level0: &[[u8; 3]]) -> Vec<[u8; 3]> {
+/// Box-filtered mip chain of a row-major `side`² image, all levels concatenated.
+fn mips(level0: &[[u8; 3]], side: usize) -> Vec<[u8; 3]> {
     let mut all = level0.to_vec();
-    let mut size = TEX_SIZE;
+    let mut size = side;
     let mut prev = level0.to_vec();
     while size > 1 {
-        let half = size / 2;
-        let next: Vec<[u8; 3]> = (0..half * half)
-            .map(|i| {
-                let (x, y) = (2 * (i % half), 2 * (i / half));
-                let mut px = [0u8; 3];
-                for (c, p) in px.iter_mut().enumerate() {
-                    let s: u32 = [(x, y), (x + 1, y), (x, y + 1), (x + 1, y + 1)]
-                        .iter()
-                        .map(|&(a, b)| prev[b * size + a][c] as u32)
-                        .sum();
-                    *p = ((s + 2) / 4) as u8;
-                }
-                px
-            })
-            .collect();
+        let next = halve(&prev, size);
         all.extend_from_slice(&next);
         prev = next;
-        size = half;
+        size /= 2;
     }
-    debug_assert_eq!(all.len(), TEX_STRIDE);
     all
 }
 
-/// Packs a mip chain, transposing every level when `column_major`.
-fn pack_mips(chain: &[[u8; 3]], column_major: bool, out: &mut Vec<u32>) {
-    for (level, &off) in MIP_OFFSETS.iter().enumerate() {
-        let size = TEX_SIZE >> level;
+/// Packs a mip chain of a `side`² image, transposing every level when `column_major`.
+fn pack_mips(chain: &[[u8; 3]], side: usize, column_major: bool, out: &mut Vec<u32>) {
+    let mut off = 0;
+    let mut size = side;
+    while size >= 1 {
         for i in 0..size * size {
             let (a, b) = (i / size, i % size);
             // Column-major: slot i = u·size + v holds image texel (x = u, y = v).
@@ -312,6 +610,8 @@ fn pack_mips(chain: &[[u8; 3]], column_major: bool, out: &mut Vec<u32>) {
             let [r, g, bl] = chain[off + src];
             out.push(pack(r, g, bl));
         }
+        off += size * size;
+        size /= 2;
     }
 }
 
@@ -375,22 +675,44 @@ fn apple_colour(x: f32, y: f32) -> Option<[f32; 3]> {
     ])
 }
 
-fn build() -> TextureSet {
-    let mut floors = Vec::with_capacity(20 * TEX_STRIDE);
-    for (i, (name, mean)) in FLOOR_NAMES.iter().zip(FLOOR_MEAN_RGB).enumerate() {
-        let img = image(&pattern(style_of(name), false), mean, 1000 + i as u32);
-        pack_mips(&mips(&img), false, &mut floors);
-    }
-    let mut walls = Vec::with_capacity(20 * TEX_STRIDE);
-    for (i, (name, mean)) in WALL_NAMES.iter().zip(WALL_MEAN_RGB).enumerate() {
-        let img = image(&pattern(style_of(name), true), mean, 2000 + i as u32);
-        pack_mips(&mips(&img), true, &mut walls);
-    }
-    TextureSet {
-        floors,
-        walls,
-        apple: apple(),
-    }
+/// The procedural fallback set (module header).
+fn build_procedural() -> TextureSet {
+    let floors: Vec<_> = FLOOR_NAMES
+        .iter()
+        .zip(FLOOR_MEAN_RGB)
+        .enumerate()
+        .map(|(i, (name, mean))| image(&pattern(style_of(name), false), mean, 1000 + i as u32))
+        .collect();
+    let walls: Vec<_> = WALL_NAMES
+        .iter()
+        .zip(WALL_MEAN_RGB)
+        .enumerate()
+        .map(|(i, (name, mean))| image(&pattern(style_of(name), true), mean, 2000 + i as u32))
+        .collect();
+    assemble(&floors, &walls, gradient_sky(), TextureSource::Procedural)
+}
+
+/// The fallback sky: every side a vertical gradient from the side faces' mean colour at the
+/// horizon to the up face's mean at the top edge; the up face flat.
+fn gradient_sky() -> SkyBox {
+    let n = SKY_FACE_SIZE;
+    let mix = |a: f32| -> [u8; 3] {
+        let c = |k: usize| (SKY_SIDE_RGB[k] * (1.0 - a) + SKY_UP_RGB[k] * a).round() as u8;
+        [c(0), c(1), c(2)]
+    };
+    let side = Image {
+        width: n,
+        height: n,
+        rgb: (0..n * n)
+            .map(|i| mix(((n / 2).saturating_sub(i / n)) as f32 / (n / 2) as f32 * 0.6))
+            .collect(),
+    };
+    let up = Image {
+        width: n,
+        height: n,
+        rgb: vec![mix(0.6); n * n],
+    };
+    SkyBox::from_images([side.clone(), side.clone(), side.clone(), side, up])
 }
 
 #[cfg(test)]
@@ -457,8 +779,8 @@ mod tests {
     }
 
     #[test]
-    fn every_texture_and_mip_has_the_measured_mean_colour() {
-        let t = textures();
+    fn every_procedural_texture_and_mip_has_the_measured_mean_colour() {
+        let t = procedural();
         for (set, means, what) in [
             (&t.floors, &FLOOR_MEAN_RGB, "floor"),
             (&t.walls, &WALL_MEAN_RGB, "wall"),
@@ -482,7 +804,7 @@ mod tests {
 
     #[test]
     fn textures_have_a_visible_pattern_and_tile() {
-        let t = textures();
+        let t = procedural();
         for i in 0..20 {
             let px: Vec<[u8; 3]> = t.walls[i * TEX_STRIDE..i * TEX_STRIDE + 4096]
                 .iter()
@@ -498,7 +820,7 @@ mod tests {
 
     #[test]
     fn apple_is_mostly_red_with_a_green_leaf_and_transparent_corners() {
-        let a = &textures().apple;
+        let a = &procedural().apple;
         let n = APPLE_SIZE;
         assert_eq!(a[0] & OPAQUE, 0, "top-left corner must be transparent");
         assert_eq!(

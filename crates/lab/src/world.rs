@@ -28,6 +28,12 @@
 //! * **Themes.** Theme 0 (corridors, doorways) is the default (floor 0, wall 0,
 //!   ENV_SPEC §4); each room variation 1..=max_variations gets a floor and a wall
 //!   drawn uniformly from the 20 + 20.
+//! * **Decals and lights** ([`crate::decals`], [`crate::lighting`]) are drawn per level from
+//!   their own stream, a `Pcg64` seeded from the episode seed and the level index, so they
+//!   leave every maze, theme, spawn and apple draw above exactly as it was.
+//! * **Images.** [`World::new`] renders with DeepMind Lab's textures and skybox
+//!   ([`crate::textures::shared`]) and fails with [`LabError::Assets`] if they are not
+//!   installed; [`World::with_textures`] takes another set, e.g. the procedural fallback.
 //!
 //! Only the observed frame is rendered, on demand ([`World::render`]).
 
@@ -35,12 +41,15 @@ use rand::seq::SliceRandom;
 use rand::{Rng, RngCore, SeedableRng};
 use rand_pcg::Pcg64;
 
+use crate::decals::{self, Decal};
 use crate::error::LabError;
 use crate::geometry::{Grid, Theme, Themes};
+use crate::lighting::{self, Light};
 use crate::local_map;
 use crate::physics::{self, MoveCommand, Player, MOVE_SCALE, TURN_DEGREES_PER_FRAME};
-use crate::render::{Camera, Renderer, Sprite};
+use crate::render::{Camera, Renderer, Scene, Sprite};
 use crate::task::TaskConfig;
+use crate::textures::{self, TextureSet};
 
 /// Number of actions (the first six of scalable_agent's set, thesis Table 5-3).
 pub const NUM_ACTIONS: usize = 6;
@@ -186,6 +195,10 @@ pub struct World {
     maze: maze::Maze,
     grid: Grid,
     themes: Themes,
+    /// The current level's wall pictures.
+    decals: Vec<Decal>,
+    /// The current level's point lights.
+    lights: Vec<Light>,
     /// The current level's apples; capacity reserved once at `targets`.
     apples: Vec<Apple>,
     targets_left: u32,
@@ -204,8 +217,18 @@ pub struct World {
 }
 
 impl World {
-    /// Builds a world for a validated task and starts its first episode.
+    /// Builds a world for a validated task and starts its first episode, rendering with
+    /// DeepMind Lab's textures ([`LabError::Assets`] if they are not installed).
     pub fn new(task: &TaskConfig, seed: u64) -> Result<World, LabError> {
+        World::with_textures(task, seed, textures::shared()?)
+    }
+
+    /// [`World::new`] rendering with `textures` (e.g. [`textures::procedural`]).
+    pub fn with_textures(
+        task: &TaskConfig,
+        seed: u64,
+        textures: &'static TextureSet,
+    ) -> Result<World, LabError> {
         task.validate()?;
         let mut world_rng = Pcg64::seed_from_u64(seed);
         let episode_seed = world_rng.next_u64();
@@ -222,6 +245,8 @@ impl World {
             },
             grid: Grid::from_rows(&[]),
             themes: Themes::all_default(),
+            decals: vec![],
+            lights: vec![],
             apples: Vec::with_capacity(task.targets),
             targets_left: 0,
             player: Player::spawn(0.0, 0.0),
@@ -233,7 +258,7 @@ impl World {
             restart_pending: false,
             maze_fallbacks: 0,
             wall_violations: 0,
-            renderer: Renderer::new(task.observation.width, task.observation.height),
+            renderer: Renderer::new(task.observation.width, task.observation.height, textures),
             sprites: Vec::with_capacity(task.targets),
         };
         let maze = world.draw_maze()?;
@@ -417,11 +442,21 @@ impl World {
         }
         self.targets_left = self.task.targets as u32;
         self.player = Player::spawn(sx, sy);
+        let mut decor = self.decor_rng();
+        self.decals = decals::place(&grid, &mut decor);
+        self.lights = lighting::place(&grid, &mut decor);
         self.themes = themes;
         self.grid = grid;
         self.maze = maze;
         self.level_frame = 0;
         Ok(())
+    }
+
+    /// The stream that draws this level's decals and lights: seeded from the episode seed
+    /// and the level index only (module header).
+    fn decor_rng(&self) -> Pcg64 {
+        let salt = 0xDEC0_u64 << 48 | self.level as u64;
+        Pcg64::seed_from_u64(self.episode_seed ^ salt.wrapping_mul(0x9E37_79B9_7F4A_7C15))
     }
 
     /// Renders the current first-person view into `out` ([height, width, 3] RGB u8).
@@ -448,8 +483,13 @@ impl World {
                 height: APPLE_HEIGHT,
             });
         }
-        self.renderer
-            .render(&self.grid, &self.themes, &camera, &self.sprites, out);
+        let scene = Scene {
+            grid: &self.grid,
+            themes: &self.themes,
+            decals: &self.decals,
+            lights: &self.lights,
+        };
+        self.renderer.render(&scene, &camera, &self.sprites, out);
         Ok(())
     }
 
@@ -519,6 +559,26 @@ impl World {
     /// The current level's themes.
     pub fn themes(&self) -> &Themes {
         &self.themes
+    }
+
+    /// The current level's wall pictures.
+    pub fn decals(&self) -> &[Decal] {
+        &self.decals
+    }
+
+    /// The current level's point lights.
+    pub fn lights(&self) -> &[Light] {
+        &self.lights
+    }
+
+    /// The scene the renderer draws (grid, themes, decals, lights).
+    pub fn scene(&self) -> Scene<'_> {
+        Scene {
+            grid: &self.grid,
+            themes: &self.themes,
+            decals: &self.decals,
+            lights: &self.lights,
+        }
     }
 
     /// The current level's apples, found or not.
