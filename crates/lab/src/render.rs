@@ -1050,6 +1050,7 @@ fn mip_level(texels: f32) -> usize {
 mod tests {
     use super::*;
     use crate::geometry::Theme;
+    use crate::textures::TextureSource;
     use rand::SeedableRng;
 
     /// A renderer on the procedural fallback textures: these tests check geometry and must
@@ -1595,5 +1596,275 @@ mod tests {
                 &mut out,
             );
         }
+    }
+
+    /// A texture set with the procedural floors and walls and a synthetic sky whose every
+    /// face has four distinct solid quadrants, to tell faces and their orientation apart.
+    fn quadrant_sky_set() -> &'static TextureSet {
+        let base = textures::procedural();
+        let n = textures::SKY_FACE_SIZE;
+        // Per face: top-left, top-right, bottom-left, bottom-right.
+        let colours = |k: u8| -> [[u8; 3]; 4] {
+            [
+                [200, k * 40, 0],
+                [0, k * 40, 200],
+                [100, 100, k * 40],
+                [k * 40, 255, 255],
+            ]
+        };
+        let images =
+            std::array::from_fn(|k| textures::assets_image_for_tests(n, colours(k as u8 + 1)));
+        Box::leak(Box::new(TextureSet {
+            floors: base.floors.clone(),
+            walls: base.walls.clone(),
+            decals: base.decals.clone(),
+            sky: textures::SkyBox::from_images(images),
+            apple: base.apple.clone(),
+            source: TextureSource::Procedural,
+        }))
+    }
+
+    #[test]
+    fn sky_faces_follow_quake_iiis_convention() {
+        use crate::textures::SkyFace;
+        // Straight at each side face, a little above the horizon: the face's centre column.
+        for (d, face) in [
+            ([1.0, 0.0, 0.1], SkyFace::Rt),
+            ([0.0, 1.0, 0.1], SkyFace::Bk),
+            ([-1.0, 0.0, 0.1], SkyFace::Lf),
+            ([0.0, -1.0, 0.1], SkyFace::Ft),
+            ([0.1, 0.2, 1.0], SkyFace::Up),
+        ] {
+            let (f, u, v) = SkyFace::locate(d);
+            assert_eq!(f, face, "{d:?}");
+            if face != SkyFace::Up {
+                assert!(
+                    (u - 0.5).abs() < 1e-6 && (v - 0.45).abs() < 1e-6,
+                    "{face:?}: {u} {v}"
+                );
+            }
+        }
+        // Facing east, screen right is south (−y): u grows; up is the image's top: v shrinks.
+        let (_, u, v) = SkyFace::locate([1.0, -0.5, 0.5]);
+        assert!(
+            (u - 0.75).abs() < 1e-6 && (v - 0.25).abs() < 1e-6,
+            "{u} {v}"
+        );
+        // Facing north, screen right is east (+x).
+        let (_, u, _) = SkyFace::locate([0.5, 1.0, 0.0]);
+        assert!((u - 0.75).abs() < 1e-6, "{u}");
+        // Up face: MakeSkyVec's (−t, −s, 1): image top (t = 1) towards −x, image right towards −y.
+        let (_, u, v) = SkyFace::locate([-0.5, -0.5, 1.0]);
+        assert!(
+            (u - 0.75).abs() < 1e-6 && (v - 0.25).abs() < 1e-6,
+            "{u} {v}"
+        );
+    }
+
+    #[test]
+    fn looking_east_north_west_south_shows_rt_bk_lf_ft() {
+        let set = quadrant_sky_set();
+        let (w, h) = (96, 72);
+        let grid = open_room();
+        let themes = Themes::all_default();
+        let lights = lights(&grid);
+        let mut r = Renderer::new(w, h, set);
+        let mut img = vec![0u8; w * h * 3];
+        // SkyFace::ALL order is rt, bk, lf, ft: face k + 1 in `quadrant_sky_set`'s colours.
+        for (k, yaw) in [0.0f32, 90.0, 180.0, 270.0].into_iter().enumerate() {
+            let cam = Camera {
+                x: 450.0,
+                y: 450.0,
+                z: EYE,
+                yaw_deg: yaw,
+            };
+            r.render(&scene(&grid, &themes, &lights), &cam, &[], &mut img);
+            let g = (k as u8 + 1) * 40;
+            // Top row, left and right of the centre: the face's upper-left and upper-right quadrants.
+            assert_eq!(px(&img, w, 0, w / 2 - 10), [200, g, 0], "yaw {yaw}: left");
+            assert_eq!(px(&img, w, 0, w / 2 + 10), [0, g, 200], "yaw {yaw}: right");
+            // Never the lower half of a side face, which is below the horizon.
+            let lower = [[100, 100, g], [g, 255, 255]];
+            assert!(
+                (0..w).all(|c| !lower.contains(&px(&img, w, 0, c))),
+                "yaw {yaw}: a lower quadrant above the horizon"
+            );
+        }
+    }
+
+    #[test]
+    fn the_real_sky_differs_by_heading() {
+        let set = textures::shared().expect("DeepMind Lab's textures: run `bash tools/setup.sh`");
+        let (w, h) = (96, 72);
+        let grid = open_room();
+        let themes = Themes::all_default();
+        let lights = lights(&grid);
+        let mut r = Renderer::new(w, h, set);
+        let mut img = vec![0u8; w * h * 3];
+        let mut skies = vec![];
+        for yaw in [0.0f32, 90.0, 180.0, 270.0] {
+            let cam = Camera {
+                x: 450.0,
+                y: 450.0,
+                z: EYE,
+                yaw_deg: yaw,
+            };
+            r.render(&scene(&grid, &themes, &lights), &cam, &[], &mut img);
+            // The top 26 rows are sky above the walls, 349 units away (their top is row 29).
+            skies.push(img[..26 * w * 3].to_vec());
+        }
+        for i in 0..4 {
+            for j in i + 1..4 {
+                let diff: u64 = skies[i]
+                    .iter()
+                    .zip(&skies[j])
+                    .map(|(a, b)| a.abs_diff(*b) as u64)
+                    .sum();
+                let mean = diff as f64 / skies[i].len() as f64;
+                // Measured 11.5–17.2 with sky_03; one face rendered for all would give 0.
+                assert!(
+                    mean > 6.0,
+                    "headings {i} and {j} show nearly the same sky ({mean:.2})"
+                );
+            }
+        }
+        // Rendered sky colours come from the face the convention names.
+        let centre = |k: usize| {
+            let i = (5 * w + w / 2) * 3;
+            [skies[k][i], skies[k][i + 1], skies[k][i + 2]]
+        };
+        let tan = (h as f32 / 2.0 - 5.5) / (w as f32 / 2.0);
+        for (k, d) in [
+            [1.0, 0.0, tan],
+            [0.0, 1.0, tan],
+            [-1.0, 0.0, tan],
+            [0.0, -1.0, tan],
+        ]
+        .into_iter()
+        .enumerate()
+        {
+            let want = set.sky.sample(d, 0.03, 3);
+            let got = centre(k);
+            for c in 0..3 {
+                assert!(
+                    (got[c] as f32 - want[c]).abs() < 40.0,
+                    "heading {k}: {got:?} vs the face's {want:?}"
+                );
+            }
+        }
+    }
+
+    #[test]
+    fn walls_are_equally_bright_whichever_way_they_face() {
+        // A 3 × 3 room lit at its centre and corners with equal lights: rotating the view by
+        // 90° about the centre must leave every wall pixel as it was.
+        let grid = Grid::from_rows(&["*****", "*   *", "*   *", "*   *", "*****"]);
+        let themes = Themes::all_default();
+        let lights: Vec<Light> = lights(&grid)
+            .into_iter()
+            .map(|l| Light {
+                intensity: 75.0,
+                ..l
+            })
+            .collect();
+        assert_eq!(lights.len(), 5);
+        let (w, h) = (96, 72);
+        let mut r = Renderer::new(w, h, textures::shared().expect("run `bash tools/setup.sh`"));
+        let mut views = vec![];
+        for yaw in [0.0f32, 90.0, 180.0, 270.0] {
+            let mut img = vec![0u8; w * h * 3];
+            let cam = Camera {
+                x: 250.0,
+                y: 250.0,
+                z: EYE,
+                yaw_deg: yaw,
+            };
+            r.render(&scene(&grid, &themes, &lights), &cam, &[], &mut img);
+            views.push(img);
+        }
+        // The wall band at the centre columns: rows 24..48 are wall at distance 149.
+        let band = |img: &[u8]| -> Vec<u8> {
+            (24..48)
+                .flat_map(|r| (8..88).flat_map(move |c| px(img, w, r, c)))
+                .collect()
+        };
+        let reference = band(&views[0]);
+        let mean = |b: &[u8]| b.iter().map(|&v| v as f64).sum::<f64>() / b.len() as f64;
+        for (k, v) in views.iter().enumerate().skip(1) {
+            let b = band(v);
+            let worst = b
+                .iter()
+                .zip(&reference)
+                .map(|(a, c)| a.abs_diff(*c))
+                .max()
+                .unwrap();
+            assert!(worst <= 2, "view {k}: a wall pixel differs by {worst}");
+            assert!(
+                (mean(&b) - mean(&reference)).abs() < 0.25,
+                "view {k}: mean {} vs {}",
+                mean(&b),
+                mean(&reference)
+            );
+        }
+    }
+
+    #[test]
+    fn a_decal_shows_on_its_face_at_the_specified_size() {
+        // Corridor: the east wall of the last cell (row 1, col 5) carries picture 0 (a disc on
+        // dark blue); seen head-on from x = 350 it spans 32 of the face's 100 units.
+        let grid = corridor();
+        let themes = Themes::all_default();
+        let lights = lights(&grid);
+        let decals = [Decal {
+            face: crate::decals::Face {
+                row: 1,
+                col: 5,
+                side: Side::East,
+            },
+            picture: 0,
+        }];
+        let with = Scene {
+            grid: &grid,
+            themes: &themes,
+            decals: &decals,
+            lights: &lights,
+        };
+        let (w, h) = (384, 288);
+        let mut r = renderer(w, h);
+        let cam = Camera {
+            x: 350.0,
+            y: 150.0,
+            z: EYE,
+            yaw_deg: 0.0,
+        };
+        let mut a = vec![0u8; w * h * 3];
+        let mut b = vec![0u8; w * h * 3];
+        r.render(&with, &cam, &[], &mut a);
+        r.render(&scene(&grid, &themes, &lights), &cam, &[], &mut b);
+        let changed: Vec<(usize, usize)> = (0..h)
+            .flat_map(|row| (0..w).map(move |c| (row, c)))
+            .filter(|&(row, c)| px(&a, w, row, c) != px(&b, w, row, c))
+            .collect();
+        let rows = changed.iter().map(|p| p.0);
+        let cols = changed.iter().map(|p| p.1);
+        let (r0, r1) = (rows.clone().min().unwrap(), rows.max().unwrap() + 1);
+        let (c0, c1) = (cols.clone().min().unwrap(), cols.max().unwrap() + 1);
+        // Decal plane at x = 597: 32 units at depth 247 → 32 · 192 / 247 = 24.9 pixels.
+        let side = 32.0 * (w as f32 / 2.0) / 247.0;
+        assert!(
+            ((c1 - c0) as f32 - side).abs() <= 1.5,
+            "width {} vs {side}",
+            c1 - c0
+        );
+        assert!(
+            ((r1 - r0) as f32 - side).abs() <= 1.5,
+            "height {} vs {side}",
+            r1 - r0
+        );
+        // Centred on the face horizontally and at z = 50 (1 unit below the eye).
+        let mid = |a: usize, b: usize| (a + b) as f32 / 2.0;
+        assert!((mid(c0, c1) - w as f32 / 2.0).abs() <= 1.0);
+        let z50 = h as f32 / 2.0 + (EYE - 50.0) * (w as f32 / 2.0) / 247.0;
+        assert!((mid(r0, r1) - z50).abs() <= 1.0, "{} vs {z50}", mid(r0, r1));
     }
 }

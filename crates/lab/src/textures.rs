@@ -436,6 +436,19 @@ impl SkyBox {
     }
 }
 
+/// A `side`² image of four solid quadrants [top-left, top-right, bottom-left, bottom-right].
+#[doc(hidden)]
+pub fn assets_image_for_tests(side: usize, quadrants: [[u8; 3]; 4]) -> Image {
+    let h = side / 2;
+    Image {
+        width: side,
+        height: side,
+        rgb: (0..side * side)
+            .map(|i| quadrants[(i / side >= h) as usize * 2 + (i % side >= h) as usize])
+            .collect(),
+    }
+}
+
 /// One box-filter halving of a square row-major image of side `side`.
 fn halve(prev: &[[u8; 3]], side: usize) -> Vec<[u8; 3]> {
     let half = side / 2;
@@ -843,5 +856,64 @@ mod tests {
             .count();
         assert!(red * 10 > opaque.len() * 7, "red {red} of {}", opaque.len());
         assert!(green > 5, "leaf texels {green}");
+    }
+
+    #[test]
+    fn real_textures_have_the_measured_means_of_dmlabs_files() {
+        let t = shared().expect("DeepMind Lab's textures: run `bash tools/setup.sh`");
+        assert!(matches!(t.source, TextureSource::Assets(_)));
+        for (set, means, what) in [
+            (&t.floors, &FLOOR_MEAN_RGB, "floor"),
+            (&t.walls, &WALL_MEAN_RGB, "wall"),
+        ] {
+            for (i, target) in means.iter().enumerate() {
+                let m = mean(set, i, 0);
+                for c in 0..3 {
+                    // The json's means were taken over the 1024² files: box filtering keeps them.
+                    assert!(
+                        (m[c] - target[c] as f64).abs() <= 1.0,
+                        "{what} {i} channel {c}: {} vs {}",
+                        m[c],
+                        target[c]
+                    );
+                }
+            }
+        }
+        // Not flat like a mean colour: real texture detail survives at 64².
+        let lum: Vec<u32> = t.walls[..4096]
+            .iter()
+            .map(|&p| unpack(p).iter().map(|&c| c as u32).sum())
+            .collect();
+        assert!(lum.iter().max().unwrap() - lum.iter().min().unwrap() > 60);
+        let side = t.sky.face_mean(SkyFace::Rt);
+        assert!(side[2] > side[0], "the sky is blue: {side:?}");
+    }
+
+    #[test]
+    fn texture_names_map_to_labmaze_files() {
+        assert_eq!(
+            asset_file("lg_style_01_floor_orange"),
+            "style_01/floor_orange_d.png"
+        );
+        assert_eq!(
+            asset_file("lg_style_05_wall_yellow_bright"),
+            "style_05/wall_yellow_bright_d.png"
+        );
+    }
+
+    #[test]
+    fn an_empty_assets_directory_is_an_error_naming_a_missing_file() {
+        let dir = std::env::temp_dir().join(format!("lab-textures-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let err = from_assets(&dir).err().expect("no textures there");
+        let text = err.to_string();
+        assert!(matches!(err, AssetError::MissingFile { .. }), "{err:?}");
+        // Decoding runs in parallel: whichever file was looked for first is named.
+        assert!(
+            text.contains("/style_0") && text.contains("_d.png"),
+            "{text}"
+        );
+        assert!(text.contains("bash tools/setup.sh"), "{text}");
+        let _ = std::fs::remove_dir_all(&dir);
     }
 }

@@ -499,3 +499,48 @@ fn vec_lab_world_i_matches_a_lone_world_with_its_seed() {
     }
     assert_eq!(dones, 1);
 }
+
+#[test]
+fn decals_follow_the_formula_and_the_seed() {
+    let task = TaskConfig::named("stage1").unwrap();
+    let a = World::new(&task, 5).unwrap();
+    let faces = lab::decals::faces(a.grid());
+    let expected = ((0.5 + 0.1 * faces.len() as f64).floor() as usize).min(80);
+    assert_eq!(a.decals().len(), expected, "{} faces", faces.len());
+    assert!(expected > 0);
+    for d in a.decals() {
+        assert!(faces.contains(&d.face), "{d:?}");
+    }
+    let b = World::new(&task, 5).unwrap();
+    assert_eq!(a.decals(), b.decals(), "same seed, same decals");
+    assert_eq!(a.lights(), b.lights(), "same seed, same lights");
+    let c = World::new(&task, 6).unwrap();
+    assert_ne!(a.decals(), c.decals());
+    // Lights: one per open cell of the (H − 1 − row + col)-even checkerboard.
+    let g = a.grid();
+    let lit = (0..g.height)
+        .flat_map(|r| (0..g.width).map(move |c| (r, c)))
+        .filter(|&(r, c)| g.is_open(r as i64, c as i64) && (g.height - 1 - r + c) % 2 == 0)
+        .count();
+    assert_eq!(a.lights().len(), lit);
+}
+
+#[test]
+fn same_seed_same_frames_with_decals_and_sky() {
+    let task = TaskConfig::named("stage1").unwrap();
+    let frames = |seed| {
+        let mut w = World::new(&task, seed).unwrap();
+        let mut rng = Pcg64::seed_from_u64(9);
+        let mut all = vec![];
+        let mut frame = vec![0u8; 96 * 72 * 3];
+        for _ in 0..40 {
+            w.step(Action::ALL[rng.gen_range(0..6)]);
+            w.render(&mut frame).unwrap();
+            all.extend_from_slice(&frame);
+        }
+        all
+    };
+    let a = frames(2);
+    assert!(a == frames(2), "same seed, different frames");
+    assert!(a != frames(3));
+}
