@@ -520,7 +520,7 @@ fn decals_follow_the_formula_and_the_seed() {
     let g = a.grid();
     let lit = (0..g.height)
         .flat_map(|r| (0..g.width).map(move |c| (r, c)))
-        .filter(|&(r, c)| g.is_open(r as i64, c as i64) && (g.height - 1 - r + c) % 2 == 0)
+        .filter(|&(r, c)| g.is_open(r as i64, c as i64) && (g.height - 1 - r + c) & 1 == 0)
         .count();
     assert_eq!(a.lights().len(), lit);
 }
