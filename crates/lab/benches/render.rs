@@ -1,6 +1,7 @@
 //! Renderer throughput, single thread: a fixed walk of views through a generated
 //! 11 × 11 maze (explore_object_locations_small parameters) with its apples, at
-//! 96 × 72 (the agent's view) and 384 × 288 (for people). Prints frames/s.
+//! 96 × 72 (the agent's view) and 384 × 288 (for people). Prints frames/s of wall time and
+//! of process CPU time (getrusage).
 //! `cargo bench -p lab --bench render`
 
 use lab::geometry::{Grid, Theme, Themes};
@@ -11,11 +12,25 @@ use rand::SeedableRng;
 use std::hint::black_box;
 use std::time::Instant;
 
-/// CPU time this thread has run, in seconds (Linux `schedstat`): unlike wall time it
-/// does not count waiting while other processes hold the (shared, 2-core) machine.
-fn thread_cpu_seconds() -> Option<f64> {
-    let text = std::fs::read_to_string("/proc/thread-self/schedstat").ok()?;
-    Some(text.split_whitespace().next()?.parse::<f64>().ok()? * 1e-9)
+/// User + system CPU seconds of the whole process so far (`getrusage(RUSAGE_SELF)`): unlike
+/// wall time it does not count waiting while other processes hold the (shared) machine.
+fn process_cpu_seconds() -> Option<f64> {
+    // SAFETY: getrusage writes one `rusage` into the zeroed struct we own.
+    let usage = unsafe {
+        let mut u: libc::rusage = std::mem::zeroed();
+        (libc::getrusage(libc::RUSAGE_SELF, &mut u) == 0).then_some(u)?
+    };
+    let tv = |t: libc::timeval| t.tv_sec as f64 + t.tv_usec as f64 * 1e-6;
+    Some(tv(usage.ru_utime) + tv(usage.ru_stime))
+}
+
+/// Frames per size: `RENDER_BENCH_FRAMES` (for callgrind: e.g. 2000) scales both rows.
+fn frames_for(default: usize) -> usize {
+    std::env::var("RENDER_BENCH_FRAMES")
+        .ok()
+        .and_then(|v| v.parse::<usize>().ok())
+        .map_or(default, |f| f.max(1) * default / 200_000)
+        .max(1)
 }
 
 fn main() {
@@ -82,13 +97,23 @@ fn main() {
             }
         })
         .collect();
-    for (w, h, frames) in [(96, 72, 200_000), (384, 288, 20_000)] {
+    // `RENDER_BENCH_WIDTH=96` (or 384) runs one size only.
+    let only: Option<usize> = std::env::var("RENDER_BENCH_WIDTH")
+        .ok()
+        .and_then(|v| v.parse().ok());
+    for (w, h, frames) in [
+        (96, 72, frames_for(200_000)),
+        (384, 288, frames_for(20_000)),
+    ] {
+        if only.is_some_and(|o| o != w) {
+            continue;
+        }
         let mut r = Renderer::new(w, h, set);
         let mut out = vec![0u8; w * h * 3];
         for v in &views {
             r.render(&scene, v, &apples, &mut out); // warm-up
         }
-        let (start, cpu_start) = (Instant::now(), thread_cpu_seconds());
+        let (start, cpu_start) = (Instant::now(), process_cpu_seconds());
         for i in 0..frames {
             r.render(
                 &scene,
@@ -99,7 +124,7 @@ fn main() {
             black_box(&out);
         }
         let s = start.elapsed().as_secs_f64();
-        let cpu = thread_cpu_seconds().zip(cpu_start).map(|(b, a)| b - a);
+        let cpu = process_cpu_seconds().zip(cpu_start).map(|(b, a)| b - a);
         println!(
             "render {w}x{h}: {frames} frames in {s:.3} s wall = {:.0} frames/s ({:.2} µs/frame), {} apples, 1 thread",
             frames as f64 / s,
@@ -108,7 +133,7 @@ fn main() {
         );
         if let Some(cpu) = cpu {
             println!(
-                "render {w}x{h}: {cpu:.3} s thread CPU time = {:.0} frames/s ({:.2} µs/frame)",
+                "render {w}x{h}: {cpu:.3} s process CPU time = {:.0} frames/s ({:.2} µs/frame)",
                 frames as f64 / cpu,
                 cpu / frames as f64 * 1e6
             );

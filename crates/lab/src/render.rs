@@ -32,7 +32,7 @@ use crate::geometry::{Grid, Themes, CELL_SIZE, FLOOR_Z, WALL_HEIGHT};
 use crate::lighting::{self, Light, WALL_SAMPLES};
 use crate::textures::{
     self, TextureSet, APPLE_SIZE, DECAL_MIP_LEVELS, DECAL_MIP_OFFSETS, DECAL_SIZE, DECAL_STRIDE,
-    MIP_LEVELS, MIP_OFFSETS, OPAQUE, TEX_LOG2, TEX_SIZE, TEX_STRIDE,
+    FLOOR_STRIDE_LOG2, MIP_LEVELS, MIP_OFFSETS, OPAQUE, TEX_LOG2, TEX_SIZE, TEX_STRIDE,
 };
 use ray::{sides_of, trace, Facing};
 
@@ -100,15 +100,23 @@ fn shade(texel: u32, s: u32) -> u32 {
     rb | g
 }
 
-/// Bilinear light (0..=255) inside a floor quad: `e` packs the corner lights
-/// [SW, SE, NW, NE] as bytes 0..3, `fu`, `fv` ∈ 0..256 are the position east and north.
+/// A floor quad entry: the light at its corners [SW, SE, NW, NE] as 6-bit values (light / 4)
+/// in bits 0..24 and its cell's floor texture index in bits 24..32.
+#[inline]
+fn pack_quad(corners: [u32; 4], floor: u32) -> u32 {
+    let q = |l: u32| (l.min(255) + 2).min(255) >> 2;
+    q(corners[0]) | q(corners[1]) << 6 | q(corners[2]) << 12 | q(corners[3]) << 18 | floor << 24
+}
+
+/// Bilinear light (0..=252) inside a floor quad entry `e` ([`pack_quad`]); `fu`, `fv` ∈
+/// 0..256 are the position east and north inside the quad.
 #[inline(always)]
 fn bilinear(e: u32, fu: i32, fv: i32) -> u32 {
-    let (a, b) = ((e & 0xFF) as i32, ((e >> 8) & 0xFF) as i32);
-    let (c, d) = (((e >> 16) & 0xFF) as i32, (e >> 24) as i32);
+    let (a, b) = ((e & 0x3F) as i32, ((e >> 6) & 0x3F) as i32);
+    let (c, d) = (((e >> 12) & 0x3F) as i32, ((e >> 18) & 0x3F) as i32);
     let bottom = (a << 8) + (b - a) * fu;
     let top = (c << 8) + (d - c) * fu;
-    (((bottom << 8) + (top - bottom) * fv) >> 16) as u32
+    (((bottom << 8) + (top - bottom) * fv) >> 14) as u32
 }
 
 /// Index of a side in the per-cell arrays (the `Side` enum order: N, E, S, W).
@@ -147,10 +155,9 @@ struct CellTable {
     /// S·S entries, index (cy << shift) | cx (y-up cell coordinates): the `ray::EAST`…
     /// bits of the cell, for the column caster.
     sides: Vec<u8>,
-    /// S·S entries: start of the cell's floor texture in `TextureSet::floors`.
-    floor_base: Vec<u32>,
     /// (2S)² half-cell quads, index (qy << (shift + 1)) | qx: the light at the quad's four
-    /// corners [SW, SE, NW, NE] as bytes (0 in solid cells, whose floor is never seen).
+    /// corners and its floor texture ([`pack_quad`]; 0 in solid cells, whose floor is never
+    /// seen: light 0, so a floor sample from one would be black).
     quads: Vec<u32>,
     /// S·S entries: wall texture index of an open cell.
     walls: Vec<u8>,
@@ -199,14 +206,11 @@ impl CellTable {
         let h = grid.height as i64;
         let solid = |cx: i64, cy: i64| !grid.is_open(h - 1 - cy, cx);
         self.sides.clear();
-        self.floor_base.clear();
         self.walls.clear();
         for i in 0..side * side {
             let (cx, cy) = ((i % side) as i64, (i / side) as i64);
             self.sides.push(sides_of(solid, cx, cy));
             let theme = scene.themes.get(grid.theme(h - 1 - cy, cx));
-            let floor = (theme.floor as usize % textures::FLOOR_NAMES.len()) * TEX_STRIDE;
-            self.floor_base.push(floor as u32);
             self.walls
                 .push(theme.wall % textures::WALL_NAMES.len() as u8);
         }
@@ -236,12 +240,11 @@ impl CellTable {
                             as u32;
                     }
                 }
+                let theme = scene.themes.get(grid.theme(row as i64, col as i64));
+                let floor = (theme.floor as usize % textures::FLOOR_NAMES.len()) as u32;
                 for (qi, qj) in [(0, 0), (1, 0), (0, 1), (1, 1)] {
-                    let packed = s[qi][qj]
-                        | s[qi + 1][qj] << 8
-                        | s[qi][qj + 1] << 16
-                        | s[qi + 1][qj + 1] << 24;
-                    self.quads[(2 * cy + qj) * q + 2 * cx + qi] = packed;
+                    let corners = [s[qi][qj], s[qi + 1][qj], s[qi][qj + 1], s[qi + 1][qj + 1]];
+                    self.quads[(2 * cy + qj) * q + 2 * cx + qi] = pack_quad(corners, floor);
                 }
                 let cell = self.index(cx as i64, cy as i64);
                 for side in Side::ALL {
@@ -512,8 +515,10 @@ impl Renderer {
         let origin = (view.camera.x, view.camera.y);
         for c in 0..self.width {
             let s = self.col_slope[c];
-            let az = (yaw - self.col_angle[c]).rem_euclid(360.0) / 360.0 * p as f32;
-            self.columns.az[c] = (az as usize).min(p - 1) as i32;
+            // Azimuth in turns, wrapped to [0, 1) without fmod.
+            let turns = (yaw - self.col_angle[c]) * (1.0 / 360.0);
+            let az = (turns - turns.floor()) * p as f32;
+            self.columns.az[c] = (az as i32).clamp(0, p as i32 - 1);
             let ray = (view.fwd.0 + s * view.right.0, view.fwd.1 + s * view.right.1);
             let cells = &self.cells;
             // SAFETY: `index` masks both coordinates to S − 1, so it is < S·S = sides.len().
@@ -562,7 +567,7 @@ impl Renderer {
         // Left-to-right on screen = increasing u on every face.
         let mirrored = matches!(hit.facing, Facing::West | Facing::North);
         let frac = if mirrored { 1.0 - raw } else { raw };
-        let u = ((frac * size as f32) as usize).min(size - 1);
+        let u = ((frac * size as f32) as i32).clamp(0, size as i32 - 1) as usize;
         let cell = cells.index(hit.cell.0, hit.cell.1);
         let wall = cells.walls[cell] as usize;
         cols.base[c] = (wall * TEX_STRIDE + MIP_OFFSETS[level] + u * size) as i32;
@@ -636,7 +641,7 @@ impl Renderer {
     fn compose_scalar(&mut self, view: &View, out: &mut [u8]) {
         let w = self.width;
         let tex = self.textures;
-        let (shift, cmask) = (self.cells.shift as i32, (1i32 << self.cells.shift) - 1);
+        let shift = self.cells.shift as i32;
         let qmask = (2i32 << self.cells.shift) - 1;
         for r in 0..self.height {
             let floor = (r >= self.sky_rows).then(|| self.floor_row(view, r));
@@ -655,17 +660,13 @@ impl Renderer {
                 } else if let Some(fr) = &floor {
                     let fx = fr.fx.wrapping_add((c as i32).wrapping_mul(fr.dfx));
                     let fy = fr.fy.wrapping_add((c as i32).wrapping_mul(fr.dfy));
-                    let cell = (((fy >> 16) & cmask) << shift) | ((fx >> 16) & cmask);
                     let quad = (((fy >> 15) & qmask) << (shift + 1)) | ((fx >> 15) & qmask);
+                    let entry = self.cells.quads[quad as usize];
                     let u = (fx >> fr.ushift) & fr.umask;
                     let v = (fy >> fr.ushift) & fr.umask;
-                    let base = self.cells.floor_base[cell as usize] as i32;
+                    let base = ((entry >> 24) << FLOOR_STRIDE_LOG2) as i32;
                     let t = base + fr.off + ((v << fr.vshift) | u);
-                    let light = bilinear(
-                        self.cells.quads[quad as usize],
-                        (fx >> 7) & 0xFF,
-                        (fy >> 7) & 0xFF,
-                    );
+                    let light = bilinear(entry, (fx >> 7) & 0xFF, (fy >> 7) & 0xFF);
                     shade(tex.floors[t as usize], light)
                 } else {
                     self.sky_texel(r, c)
@@ -695,18 +696,16 @@ impl Renderer {
         let sky_texels = self.sky.texels.as_ptr() as *const i32;
         let sky_log2 = _mm_cvtsi32_si128(self.sky.log2 as i32);
         let sky_last = _mm256_set1_epi32(self.sky.rows as i32 - 1);
-        let floor_base = self.cells.floor_base.as_ptr() as *const i32;
         let quads = self.cells.quads.as_ptr() as *const i32;
         let half_h = self.height as f32 / 2.0;
         // Moved out (no allocation) so that `floor_row` may borrow `self`; put back below.
         let mut columns = std::mem::take(&mut self.columns);
         let cols = &mut columns;
-        let shift = _mm_cvtsi32_si128(self.cells.shift as i32);
         let qshift = _mm_cvtsi32_si128(self.cells.shift as i32 + 1);
-        let cmask = _mm256_set1_epi32((1i32 << self.cells.shift) - 1);
         let qmask = _mm256_set1_epi32((2i32 << self.cells.shift) - 1);
         let lane = _mm256_setr_epi32(0, 1, 2, 3, 4, 5, 6, 7);
         let byte = _mm256_set1_epi32(0xFF);
+        let six = _mm256_set1_epi32(0x3F);
         // `shade` on 8 texels at once (same integer ops).
         let shade8 = |texel: __m256i, s: __m256i| {
             let rb_mask = _mm256_set1_epi32(0x00FF_00FF);
@@ -718,10 +717,10 @@ impl Renderer {
         };
         // `bilinear` on 8 quads at once (same integer ops).
         let bilinear8 = |e: __m256i, fu: __m256i, fv: __m256i| {
-            let a = _mm256_and_si256(e, byte);
-            let b = _mm256_and_si256(_mm256_srli_epi32::<8>(e), byte);
-            let c = _mm256_and_si256(_mm256_srli_epi32::<16>(e), byte);
-            let d = _mm256_srli_epi32::<24>(e);
+            let a = _mm256_and_si256(e, six);
+            let b = _mm256_and_si256(_mm256_srli_epi32::<6>(e), six);
+            let c = _mm256_and_si256(_mm256_srli_epi32::<12>(e), six);
+            let d = _mm256_and_si256(_mm256_srli_epi32::<18>(e), six);
             let bottom = _mm256_add_epi32(
                 _mm256_slli_epi32::<8>(a),
                 _mm256_mullo_epi32(_mm256_sub_epi32(b, a), fu),
@@ -730,7 +729,7 @@ impl Renderer {
                 _mm256_slli_epi32::<8>(c),
                 _mm256_mullo_epi32(_mm256_sub_epi32(d, c), fu),
             );
-            _mm256_srai_epi32::<16>(_mm256_add_epi32(
+            _mm256_srai_epi32::<14>(_mm256_add_epi32(
                 _mm256_slli_epi32::<8>(bottom),
                 _mm256_mullo_epi32(_mm256_sub_epi32(top, bottom), fv),
             ))
@@ -752,7 +751,6 @@ impl Renderer {
             13, 14, -1, -1, -1, -1,
         );
         let join = _mm256_setr_epi32(0, 1, 2, 4, 5, 6, 3, 7);
-        let sixteen = _mm_cvtsi32_si128(16);
         let fifteen = _mm_cvtsi32_si128(15);
         for r in 0..self.height {
             let floor = (r >= self.sky_rows).then(|| self.floor_row(view, r));
@@ -796,13 +794,6 @@ impl Renderer {
                 let mut px = _mm256_setzero_si256();
                 if let Some((ushift, umask, vshift, off)) = fmisc {
                     if wall_bits != 0xFF {
-                        let cell = _mm256_or_si256(
-                            _mm256_sll_epi32(
-                                _mm256_and_si256(_mm256_srai_epi32::<16>(fy), cmask),
-                                shift,
-                            ),
-                            _mm256_and_si256(_mm256_srai_epi32::<16>(fx), cmask),
-                        );
                         let quad = _mm256_or_si256(
                             _mm256_sll_epi32(
                                 _mm256_and_si256(_mm256_sra_epi32(fy, fifteen), qmask),
@@ -810,10 +801,14 @@ impl Renderer {
                             ),
                             _mm256_and_si256(_mm256_sra_epi32(fx, fifteen), qmask),
                         );
-                        // SAFETY: cell < S·S = floor_base.len(), quad < 4·S·S = quads.len()
-                        // (every coordinate masked).
-                        let base = fetch(floor_base, cell);
+                        // SAFETY: quad < 4·S·S = quads.len() (both coordinates masked).
                         let corners = fetch(quads, quad);
+                        let base =
+                            _mm256_slli_epi32::<{ FLOOR_STRIDE_LOG2 as i32 }>(_mm256_srli_epi32::<
+                                24,
+                            >(
+                                corners
+                            ));
                         let fu = _mm256_and_si256(_mm256_srai_epi32::<7>(fx), byte);
                         let fv = _mm256_and_si256(_mm256_srai_epi32::<7>(fy), byte);
                         let light = bilinear8(corners, fu, fv);
@@ -885,7 +880,6 @@ impl Renderer {
                 }
             }
         }
-        let _ = sixteen;
         self.columns = columns;
     }
 
@@ -937,10 +931,10 @@ impl Renderer {
                 if depth >= self.columns.depth[c] {
                     continue;
                 }
-                let u = (((c as f32 + 0.5 - x0) * du) as usize).min(n - 1);
+                let u = (((c as f32 + 0.5 - x0) * du) as i32).clamp(0, n as i32 - 1) as usize;
                 let column = &apple[u * n..(u + 1) * n];
                 for r in r0..r1 {
-                    let v = (((r as f32 + 0.5 - y0) * dv) as usize).min(n - 1);
+                    let v = (((r as f32 + 0.5 - y0) * dv) as i32).clamp(0, n as i32 - 1) as usize;
                     let px = column[v];
                     if px & OPAQUE != 0 {
                         let lit = shade(px & !OPAQUE, light);
@@ -956,18 +950,20 @@ impl Renderer {
 /// clamped to 0..=n: rows [pixel_row(a), pixel_row(b)) have centres in [a, b).
 #[inline(always)]
 fn pixel_row(y: f32, n: usize) -> i32 {
-    ((y - 0.5).ceil().max(0.0) as usize).min(n) as i32
+    // `as i32` saturates (NaN → 0) and is one conversion; `as usize` is a branchy sequence.
+    ((y - 0.5).ceil() as i32).clamp(0, n as i32)
 }
 
 /// Light of a wall column at fraction `along` ∈ [0, 1) of its face (west→east or
-/// south→north), piecewise linear between the face's samples.
+/// south→north), piecewise linear between the face's samples (8.8 fixed point, rounded).
 #[inline(always)]
 fn face_light(samples: &[u8; WALL_SAMPLES], along: f32) -> u32 {
-    let pos = (along * (WALL_SAMPLES - 1) as f32).clamp(0.0, (WALL_SAMPLES - 1) as f32);
-    let i = (pos as usize).min(WALL_SAMPLES - 2);
-    let t = pos - i as f32;
-    let (a, b) = (samples[i] as f32, samples[i + 1] as f32);
-    (a + (b - a) * t).round() as u32
+    let pos = ((along * ((WALL_SAMPLES - 1) * 256) as f32) as i32)
+        .clamp(0, (WALL_SAMPLES - 1) as i32 * 256);
+    let i = ((pos >> 8) as usize).min(WALL_SAMPLES - 2);
+    let t = pos - ((i as i32) << 8);
+    let (a, b) = (samples[i] as i32, samples[i + 1] as i32);
+    (((a << 8) + (b - a) * t + 128) >> 8) as u32
 }
 
 /// Where a column's ray meets the decal square, 2 units in front of its wall.
@@ -1015,7 +1011,7 @@ impl DecalStrip {
         let dv = self.t / f * DECAL_TEXELS_PER_UNIT;
         let level = mip_level((dv * dv / self.normal).sqrt()).min(DECAL_MIP_LEVELS - 1);
         let size = DECAL_SIZE >> level;
-        let u = ((self.u * size as f32) as usize).min(size - 1);
+        let u = ((self.u * size as f32) as i32).clamp(0, size as i32 - 1) as usize;
         cols.dbase[c] = (picture * DECAL_STRIDE + DECAL_MIP_OFFSETS[level] + u * size) as i32;
         cols.dmask[c] = size as i32 - 1;
         let v0 = (top - eye + (0.5 - half_h) / inv) * DECAL_TEXELS_PER_UNIT;

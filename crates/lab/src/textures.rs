@@ -134,6 +134,12 @@ pub const MIP_LEVELS: usize = TEX_LOG2 as usize + 1;
 pub const MIP_OFFSETS: [usize; MIP_LEVELS] = [0, 4096, 5120, 5376, 5440, 5456, 5460];
 /// Texels of one texture with all its mips.
 pub const TEX_STRIDE: usize = 5461;
+/// log2 of the distance between two floor textures in [`TextureSet::floors`]: each floor's
+/// [`TEX_STRIDE`] texels are padded to a power of two so that the renderer finds a floor's
+/// start with a shift of its index (packed beside the floor light, one lookup per pixel).
+pub const FLOOR_STRIDE_LOG2: u32 = 13;
+/// Distance between two floor textures in [`TextureSet::floors`] (≥ [`TEX_STRIDE`]).
+pub const FLOOR_STRIDE: usize = 1 << FLOOR_STRIDE_LOG2;
 /// Side of the (square, column-major) apple sprite image.
 pub const APPLE_SIZE: usize = 32;
 /// Alpha bit of an opaque apple texel.
@@ -161,7 +167,8 @@ pub enum TextureSource {
 
 /// Every image the renderer samples, built once per process.
 pub struct TextureSet {
-    /// 20 floors × [`TEX_STRIDE`], row-major mips.
+    /// 20 floors × [`FLOOR_STRIDE`] (the last `FLOOR_STRIDE − TEX_STRIDE` of each unused),
+    /// row-major mips.
     pub floors: Vec<u32>,
     /// 20 walls × [`TEX_STRIDE`], column-major mips.
     pub walls: Vec<u32>,
@@ -231,9 +238,10 @@ fn assemble(
     sky: SkyBox,
     source: TextureSource,
 ) -> TextureSet {
-    let mut packed_floors = Vec::with_capacity(floors.len() * TEX_STRIDE);
+    let mut packed_floors = Vec::with_capacity(floors.len() * FLOOR_STRIDE);
     for img in floors {
         pack_mips(&mips(img, TEX_SIZE), TEX_SIZE, false, &mut packed_floors);
+        packed_floors.resize(packed_floors.len() + FLOOR_STRIDE - TEX_STRIDE, 0);
     }
     let mut packed_walls = Vec::with_capacity(walls.len() * TEX_STRIDE);
     for img in walls {
@@ -732,10 +740,10 @@ fn gradient_sky() -> SkyBox {
 mod tests {
     use super::*;
 
-    /// Mean colour of mip level `level` of texture `index` in `set`.
-    fn mean(set: &[u32], index: usize, level: usize) -> [f64; 3] {
+    /// Mean colour of mip level `level` of texture `index` in `set` (textures `stride` apart).
+    fn mean(set: &[u32], stride: usize, index: usize, level: usize) -> [f64; 3] {
         let size = TEX_SIZE >> level;
-        let start = index * TEX_STRIDE + MIP_OFFSETS[level];
+        let start = index * stride + MIP_OFFSETS[level];
         let mut sum = [0f64; 3];
         for &t in &set[start..start + size * size] {
             for (s, c) in sum.iter_mut().zip(unpack(t)) {
@@ -794,14 +802,14 @@ mod tests {
     #[test]
     fn every_procedural_texture_and_mip_has_the_measured_mean_colour() {
         let t = procedural();
-        for (set, means, what) in [
-            (&t.floors, &FLOOR_MEAN_RGB, "floor"),
-            (&t.walls, &WALL_MEAN_RGB, "wall"),
+        for (set, stride, means, what) in [
+            (&t.floors, FLOOR_STRIDE, &FLOOR_MEAN_RGB, "floor"),
+            (&t.walls, TEX_STRIDE, &WALL_MEAN_RGB, "wall"),
         ] {
-            assert_eq!(set.len(), 20 * TEX_STRIDE);
+            assert_eq!(set.len(), 20 * stride);
             for (i, target) in means.iter().enumerate() {
                 for level in 0..MIP_LEVELS {
-                    let m = mean(set, i, level);
+                    let m = mean(set, stride, i, level);
                     for c in 0..3 {
                         assert!(
                             (m[c] - target[c] as f64).abs() <= 3.0,
@@ -862,12 +870,12 @@ mod tests {
     fn real_textures_have_the_measured_means_of_dmlabs_files() {
         let t = shared().expect("DeepMind Lab's textures: run `bash tools/setup.sh`");
         assert!(matches!(t.source, TextureSource::Assets(_)));
-        for (set, means, what) in [
-            (&t.floors, &FLOOR_MEAN_RGB, "floor"),
-            (&t.walls, &WALL_MEAN_RGB, "wall"),
+        for (set, stride, means, what) in [
+            (&t.floors, FLOOR_STRIDE, &FLOOR_MEAN_RGB, "floor"),
+            (&t.walls, TEX_STRIDE, &WALL_MEAN_RGB, "wall"),
         ] {
             for (i, target) in means.iter().enumerate() {
-                let m = mean(set, i, 0);
+                let m = mean(set, stride, i, 0);
                 for c in 0..3 {
                     // The json's means were taken over the 1024² files: box filtering keeps them.
                     assert!(

@@ -1,6 +1,11 @@
 //! `impala-lm bench …`: speed measurements whose figures go into docs/PERFORMANCE.md.
 //! `bench lab` times the world alone (physics + rendering at the task's 96 × 72)
 //! with random actions, and checks over every frame that no player ends inside a wall.
+//!
+//! CPU time is the whole process's, from `getrusage(RUSAGE_SELF)`: user + system time of
+//! every thread, including threads that have exited (the summed `/proc/self/task/*/schedstat`
+//! used before missed exited threads and system time). Frames per CPU-second is the cost of
+//! the work; frames per wall second is what a user gets, hand-offs and waiting included.
 
 use std::time::{Duration, Instant};
 
@@ -57,8 +62,8 @@ struct LabRun {
     agent_steps: u64,
     rendered_frames_per_s: f64,
     env_frames_per_s: f64,
-    /// CPU time of all the process's threads during the run (Linux; null elsewhere):
-    /// on a shared, busy machine frames per CPU-second is the per-core speed.
+    /// CPU time of the whole process during the run (`getrusage(RUSAGE_SELF)`, user + system,
+    /// all threads): on a shared, busy machine frames per CPU-second is the per-core speed.
     cpu_seconds: Option<f64>,
     rendered_frames_per_cpu_s: Option<f64>,
     env_frames_per_cpu_s: Option<f64>,
@@ -75,22 +80,16 @@ struct PhysicsRun {
     wall_violations: u64,
 }
 
-/// CPU time used so far by this thread, from `/proc/thread-self/schedstat`.
-fn thread_cpu_seconds() -> Option<f64> {
-    let stat = std::fs::read_to_string("/proc/thread-self/schedstat").ok()?;
-    Some(stat.split_whitespace().next()?.parse::<u64>().ok()? as f64 * 1e-9)
-}
-
-/// CPU time used so far by all threads of this process, from
-/// `/proc/self/task/*/schedstat` (nanoseconds on CPU); `None` where unavailable.
-/// Valid for intervals in which no thread exits.
+/// User + system CPU seconds of the whole process so far: `getrusage(RUSAGE_SELF)` (all
+/// threads, exited ones included); `None` if the call fails.
 fn process_cpu_seconds() -> Option<f64> {
-    let mut ns = 0u64;
-    for task in std::fs::read_dir("/proc/self/task").ok()? {
-        let stat = std::fs::read_to_string(task.ok()?.path().join("schedstat")).ok()?;
-        ns += stat.split_whitespace().next()?.parse::<u64>().ok()?;
-    }
-    Some(ns as f64 * 1e-9)
+    // SAFETY: getrusage writes one `rusage` into the zeroed struct we own.
+    let usage = unsafe {
+        let mut u: libc::rusage = std::mem::zeroed();
+        (libc::getrusage(libc::RUSAGE_SELF, &mut u) == 0).then_some(u)?
+    };
+    let tv = |t: libc::timeval| t.tv_sec as f64 + t.tv_usec as f64 * 1e-6;
+    Some(tv(usage.ru_utime) + tv(usage.ru_stime))
 }
 
 #[derive(serde::Serialize)]
@@ -217,7 +216,7 @@ fn physics_only(task: &lab::TaskConfig, seed: u64, budget: Duration) -> anyhow::
         .map(|i| World::new(task, lab::vec_env::world_seed(seed, i)))
         .collect::<Result<Vec<_>, _>>()?;
     let mut rng = rand_pcg::Pcg64::seed_from_u64(seed);
-    let (start, cpu0, mut frames) = (Instant::now(), thread_cpu_seconds(), 0u64);
+    let (start, cpu0, mut frames) = (Instant::now(), process_cpu_seconds(), 0u64);
     while start.elapsed() < budget {
         for _ in 0..64 {
             for w in &mut worlds {
@@ -228,7 +227,7 @@ fn physics_only(task: &lab::TaskConfig, seed: u64, budget: Duration) -> anyhow::
         }
     }
     let seconds = start.elapsed().as_secs_f64();
-    let cpu_seconds = cpu0.zip(thread_cpu_seconds()).map(|(a, b)| b - a);
+    let cpu_seconds = cpu0.zip(process_cpu_seconds()).map(|(a, b)| b - a);
     Ok(PhysicsRun {
         seconds,
         env_frames: frames,
