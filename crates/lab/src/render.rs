@@ -288,7 +288,8 @@ struct Columns {
     r0: Vec<i32>,
     /// One past the last wall row.
     r1: Vec<i32>,
-    /// Texture row at the current row's centre, 16.16 fixed point (at the column's mip).
+    /// Texture row at row 0's centre, 16.16 fixed point (at the column's mip); row r's is
+    /// `v + r · dv` (wrapping), computed only where the row shows wall.
     v: Vec<i32>,
     /// Increment of `v` per screen row.
     dv: Vec<i32>,
@@ -301,7 +302,7 @@ struct Columns {
     /// First and one-past-last decal row (equal where the column shows no decal).
     d0: Vec<i32>,
     d1: Vec<i32>,
-    /// Decal texture row at the current row's centre, 16.16, and its increment per row.
+    /// Decal texture row at row 0's centre, 16.16, and its increment per row.
     dvv: Vec<i32>,
     ddv: Vec<i32>,
     /// Start of the column's texels in `TextureSet::decals`.
@@ -399,8 +400,10 @@ pub struct Renderer {
     col_slope: Vec<f32>,
     /// Per column c: atan(slope) in degrees (azimuth of the column left of the view axis, negated).
     col_angle: Vec<f32>,
-    /// Per column c (padded): 1 / √(1 + slope²), the ray's horizontal length inverse.
-    col_inv_len: Vec<f32>,
+    /// Per sky row r and column c (padded to a multiple of 8, index r · padded + c): the
+    /// panorama row of pixel (r, c), shifted to its start: ⌊(H/2 − r − ½) / √(1 + slope_c²)⌋
+    /// = ⌊f · tan(elevation)⌋ (no pitch, so constant), capped at the last row.
+    sky_row: Vec<i32>,
     /// Rows whose centre is at or above the horizon H/2: sky (or wall).
     sky_rows: usize,
     /// Per floor row r ≥ sky_rows: f / (r + ½ − H/2), so that distance = (eye − 1) · this.
@@ -424,12 +427,18 @@ impl Renderer {
             .map(|c| (c as f32 + 0.5 - half_w) / focal)
             .collect();
         let col_angle = col_slope.iter().map(|s| s.atan().to_degrees()).collect();
-        let mut col_inv_len: Vec<f32> = col_slope
-            .iter()
-            .map(|s| 1.0 / (1.0 + s * s).sqrt())
-            .collect();
-        col_inv_len.resize(width.div_ceil(LANES) * LANES, 1.0);
         let sky_rows = height.div_ceil(2);
+        let sky = Panorama::new(&textures.sky, width, height, focal);
+        let padded = width.div_ceil(LANES) * LANES;
+        let sky_row = (0..sky_rows * padded)
+            .map(|i| {
+                let (r, c) = (i / padded, i % padded);
+                let s = col_slope.get(c).copied().unwrap_or(0.0);
+                let up = half_h - r as f32 - 0.5;
+                let row = ((up / (1.0 + s * s).sqrt()) as i32).clamp(0, sky.rows as i32 - 1);
+                row << sky.log2
+            })
+            .collect();
         let row_scale = (sky_rows..height)
             .map(|r| focal / (r as f32 + 0.5 - half_h))
             .collect();
@@ -439,10 +448,10 @@ impl Renderer {
             focal,
             col_slope,
             col_angle,
-            col_inv_len,
+            sky_row,
             sky_rows,
             row_scale,
-            sky: Panorama::new(&textures.sky, width, height, focal),
+            sky,
             textures,
             columns: Columns::new(width),
             cells: CellTable::default(),
@@ -632,9 +641,8 @@ impl Renderer {
     /// tan(elevation) · f = (H/2 − r − ½) / |horizontal ray|.
     #[inline(always)]
     fn sky_texel(&self, r: usize, c: usize) -> u32 {
-        let up = self.height as f32 / 2.0 - r as f32 - 0.5;
-        let row = ((up * self.col_inv_len[c]) as i32).min(self.sky.rows as i32 - 1);
-        self.sky.texels[((row << self.sky.log2) | self.columns.az[c]) as usize]
+        let row = self.sky_row[r * self.columns.az.len() + c];
+        self.sky.texels[(row | self.columns.az[c]) as usize]
     }
 
     /// Scalar row pass; the reference for [`Renderer::compose_avx2`] (same integer ops).
@@ -650,11 +658,11 @@ impl Renderer {
                 let cols = &self.columns;
                 let px = if cols.r0[c] <= ri && ri < cols.r1[c] {
                     let texel = if cols.d0[c] <= ri && ri < cols.d1[c] {
-                        let t = cols.dbase[c] + ((cols.dvv[c] >> 16) & cols.dmask[c]);
-                        tex.decals[t as usize]
+                        let v = cols.dvv[c].wrapping_add(ri.wrapping_mul(cols.ddv[c]));
+                        tex.decals[(cols.dbase[c] + ((v >> 16) & cols.dmask[c])) as usize]
                     } else {
-                        let t = cols.base[c] + ((cols.v[c] >> 16) & cols.vmask[c]);
-                        tex.walls[t as usize]
+                        let v = cols.v[c].wrapping_add(ri.wrapping_mul(cols.dv[c]));
+                        tex.walls[(cols.base[c] + ((v >> 16) & cols.vmask[c])) as usize]
                     };
                     shade(texel, cols.shade[c] as u32)
                 } else if let Some(fr) = &floor {
@@ -673,11 +681,6 @@ impl Renderer {
                 };
                 out[(r * w + c) * 3..][..3].copy_from_slice(&textures::unpack(px));
             }
-            let cols = &mut self.columns;
-            for c in 0..w {
-                cols.v[c] = cols.v[c].wrapping_add(cols.dv[c]);
-                cols.dvv[c] = cols.dvv[c].wrapping_add(cols.ddv[c]);
-            }
         }
     }
 
@@ -694,10 +697,8 @@ impl Renderer {
             tex.decals.as_ptr() as *const i32,
         );
         let sky_texels = self.sky.texels.as_ptr() as *const i32;
-        let sky_log2 = _mm_cvtsi32_si128(self.sky.log2 as i32);
-        let sky_last = _mm256_set1_epi32(self.sky.rows as i32 - 1);
+        let (sky_row, pw) = (self.sky_row.as_ptr(), self.columns.az.len());
         let quads = self.cells.quads.as_ptr() as *const i32;
-        let half_h = self.height as f32 / 2.0;
         // Moved out (no allocation) so that `floor_row` may borrow `self`; put back below.
         let mut columns = std::mem::take(&mut self.columns);
         let cols = &mut columns;
@@ -755,7 +756,6 @@ impl Renderer {
         for r in 0..self.height {
             let floor = (r >= self.sky_rows).then(|| self.floor_row(view, r));
             let rv = _mm256_set1_epi32(r as i32);
-            let up = _mm256_set1_ps(half_h - r as f32 - 0.5);
             let (mut fx, mut fy, dfx8, dfy8, fmisc) = match &floor {
                 Some(fr) => (
                     _mm256_add_epi32(
@@ -785,8 +785,6 @@ impl Renderer {
                 // SAFETY (all loads below): the column arrays hold w rounded up to 8 entries.
                 let ld = |v: &Vec<i32>| _mm256_loadu_si256(v.as_ptr().add(c) as *const __m256i);
                 let (r0, r1) = (ld(&cols.r0), ld(&cols.r1));
-                let v = ld(&cols.v);
-                let dvv = ld(&cols.dvv);
                 // Wall iff r0 ≤ r < r1.
                 let wall =
                     _mm256_andnot_si256(_mm256_cmpgt_epi32(r0, rv), _mm256_cmpgt_epi32(r1, rv));
@@ -824,14 +822,14 @@ impl Renderer {
                     fx = _mm256_add_epi32(fx, dfx8);
                     fy = _mm256_add_epi32(fy, dfy8);
                 } else if wall_bits != 0xFF {
-                    let inv_len = _mm256_loadu_ps(self.col_inv_len.as_ptr().add(c));
-                    let sky_row =
-                        _mm256_min_epi32(_mm256_cvttps_epi32(_mm256_mul_ps(up, inv_len)), sky_last);
-                    let idx = _mm256_or_si256(_mm256_sll_epi32(sky_row, sky_log2), ld(&cols.az));
+                    // SAFETY: row r < sky_rows of the padded table.
+                    let sky_row = _mm256_loadu_si256(sky_row.add(r * pw + c) as *const __m256i);
+                    let idx = _mm256_or_si256(sky_row, ld(&cols.az));
                     // SAFETY: row < rows and az < P, so idx < rows · P = texels.len().
                     px = _mm256_i32gather_epi32::<4>(sky_texels, idx);
                 }
                 if wall_bits != 0 {
+                    let v = _mm256_add_epi32(ld(&cols.v), _mm256_mullo_epi32(rv, ld(&cols.dv)));
                     let t = _mm256_add_epi32(
                         ld(&cols.base),
                         _mm256_and_si256(_mm256_srai_epi32::<16>(v), ld(&cols.vmask)),
@@ -845,6 +843,8 @@ impl Renderer {
                         _mm256_andnot_si256(_mm256_cmpgt_epi32(d0, rv), _mm256_cmpgt_epi32(d1, rv)),
                     );
                     if _mm256_movemask_ps(_mm256_castsi256_ps(decal)) != 0 {
+                        let dvv =
+                            _mm256_add_epi32(ld(&cols.dvv), _mm256_mullo_epi32(rv, ld(&cols.ddv)));
                         let dt = _mm256_add_epi32(
                             ld(&cols.dbase),
                             _mm256_and_si256(_mm256_srai_epi32::<16>(dvv), ld(&cols.dmask)),
@@ -855,14 +855,6 @@ impl Renderer {
                     }
                     px = _mm256_blendv_epi8(px, shade8(texel, ld(&cols.shade)), wall);
                 }
-                _mm256_storeu_si256(
-                    cols.v.as_mut_ptr().add(c) as *mut __m256i,
-                    _mm256_add_epi32(v, ld(&cols.dv)),
-                );
-                _mm256_storeu_si256(
-                    cols.dvv.as_mut_ptr().add(c) as *mut __m256i,
-                    _mm256_add_epi32(dvv, ld(&cols.ddv)),
-                );
                 let bytes = _mm256_permutevar8x32_epi32(_mm256_shuffle_epi8(px, pack3), join);
                 let dst = row.add(3 * c);
                 if c + LANES <= w {
