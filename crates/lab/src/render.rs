@@ -86,8 +86,31 @@ const FIXED: f32 = 65536.0 / CELL_SIZE;
 const TEXELS_PER_UNIT: f32 = TEX_SIZE as f32 / CELL_SIZE;
 /// Texels per world unit on a decal (32 texels over 32 units).
 const DECAL_TEXELS_PER_UNIT: f32 = DECAL_SIZE as f32 / DECAL_SIZE_UNITS;
-/// Pixels composed per SIMD step; the per-column arrays are padded to a multiple of it.
+/// Pixels composed per AVX2 step.
 const LANES: usize = 8;
+/// Per-column arrays are padded to a multiple of this (the AVX-512 step).
+const PAD: usize = 16;
+
+/// Which row pass composes the pixels (all give the same bytes).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum RowPass {
+    /// The fastest the CPU runs: AVX-512 (F, BW, VBMI) if present at run time, else AVX2
+    /// if the build targets it, else scalar.
+    Best,
+    /// 8 pixels per step (builds targeting AVX2).
+    #[allow(dead_code)]
+    Avx2,
+    /// The reference loop.
+    Scalar,
+}
+
+/// Whether this CPU has the AVX-512 subsets the 16-lane row pass uses (cached by std).
+#[cfg(target_arch = "x86_64")]
+fn has_avx512() -> bool {
+    std::arch::is_x86_feature_detected!("avx512f")
+        && std::arch::is_x86_feature_detected!("avx512bw")
+        && std::arch::is_x86_feature_detected!("avx512vbmi")
+}
 /// Marks a face without a decal in [`CellTable::decal`].
 const NO_DECAL: u8 = u8::MAX;
 
@@ -317,7 +340,7 @@ struct Columns {
 
 impl Columns {
     fn new(width: usize) -> Columns {
-        let n = width.div_ceil(LANES) * LANES;
+        let n = width.div_ceil(PAD) * PAD;
         let z = || vec![0; n];
         Columns {
             r0: z(),
@@ -429,7 +452,7 @@ impl Renderer {
         let col_angle = col_slope.iter().map(|s| s.atan().to_degrees()).collect();
         let sky_rows = height.div_ceil(2);
         let sky = Panorama::new(&textures.sky, width, height, focal);
-        let padded = width.div_ceil(LANES) * LANES;
+        let padded = width.div_ceil(PAD) * PAD;
         let sky_row = (0..sky_rows * padded)
             .map(|i| {
                 let (r, c) = (i / padded, i % padded);
@@ -474,7 +497,7 @@ impl Renderer {
     /// # Panics
     /// If `out.len() != width · height · 3` (a caller bug, not a data error).
     pub fn render(&mut self, scene: &Scene, camera: &Camera, sprites: &[Sprite], out: &mut [u8]) {
-        self.render_with(scene, camera, sprites, out, true);
+        self.render_with(scene, camera, sprites, out, RowPass::Best);
     }
 
     /// [`Renderer::render`], optionally forcing the scalar row pass (to test it against SIMD).
@@ -484,7 +507,7 @@ impl Renderer {
         camera: &Camera,
         sprites: &[Sprite],
         out: &mut [u8],
-        simd: bool,
+        pass: RowPass,
     ) {
         let (w, h) = (self.width, self.height);
         assert_eq!(
@@ -505,7 +528,7 @@ impl Renderer {
             camera: *camera,
         };
         self.cast_columns(&view);
-        self.compose(&view, out, simd);
+        self.compose(&view, out, pass);
         self.sprites(&view, sprites, out);
     }
 
@@ -627,13 +650,17 @@ impl Renderer {
     }
 
     /// The row pass: every pixel from sky or floor, overlaid by the wall strips.
-    fn compose(&mut self, view: &View, out: &mut [u8], simd: bool) {
+    fn compose(&mut self, view: &View, out: &mut [u8], pass: RowPass) {
+        #[cfg(target_arch = "x86_64")]
+        if pass == RowPass::Best && has_avx512() {
+            // SAFETY: the CPU has AVX-512 F, BW and VBMI (checked at run time).
+            return unsafe { self.compose_avx512(view, out) };
+        }
         #[cfg(all(target_arch = "x86_64", target_feature = "avx2"))]
-        if simd {
+        if pass != RowPass::Scalar {
             // SAFETY: the build targets AVX2 (cfg above).
             return unsafe { self.compose_avx2(view, out) };
         }
-        let _ = simd;
         self.compose_scalar(view, out);
     }
 
@@ -873,6 +900,172 @@ impl Renderer {
             }
         }
         self.columns = columns;
+    }
+
+    /// AVX-512 row pass: [`Renderer::compose_avx2`] with 16 pixels per step, mask registers
+    /// for the wall and decal lanes, and one byte permute (VBMI) to pack 16 RGB pixels.
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx512f,avx512bw,avx512vbmi")]
+    unsafe fn compose_avx512(&mut self, view: &View, out: &mut [u8]) {
+        use std::arch::x86_64::*;
+        const L: usize = 16;
+        let w = self.width;
+        let tex = self.textures;
+        let (walls, floors, decals) = (
+            tex.walls.as_ptr() as *const i32,
+            tex.floors.as_ptr() as *const i32,
+            tex.decals.as_ptr() as *const i32,
+        );
+        let sky_texels = self.sky.texels.as_ptr() as *const i32;
+        let (sky_row, pw) = (self.sky_row.as_ptr(), self.columns.az.len());
+        let quads = self.cells.quads.as_ptr() as *const i32;
+        let cols = &self.columns;
+        let qshift = _mm_cvtsi32_si128(self.cells.shift as i32 + 1);
+        let qmask = _mm512_set1_epi32((2i32 << self.cells.shift) - 1);
+        let lane = _mm512_setr_epi32(0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15);
+        let byte = _mm512_set1_epi32(0xFF);
+        let six = _mm512_set1_epi32(0x3F);
+        let shade16 = |texel: __m512i, s: __m512i| {
+            let rb_mask = _mm512_set1_epi32(0x00FF_00FF);
+            let g_mask = _mm512_set1_epi32(0x0000_FF00);
+            let rb =
+                _mm512_srli_epi32::<8>(_mm512_mullo_epi32(_mm512_and_si512(texel, rb_mask), s));
+            let g = _mm512_srli_epi32::<8>(_mm512_mullo_epi32(_mm512_and_si512(texel, g_mask), s));
+            _mm512_or_si512(_mm512_and_si512(rb, rb_mask), _mm512_and_si512(g, g_mask))
+        };
+        let bilinear16 = |e: __m512i, fu: __m512i, fv: __m512i| {
+            let a = _mm512_and_si512(e, six);
+            let b = _mm512_and_si512(_mm512_srli_epi32::<6>(e), six);
+            let c = _mm512_and_si512(_mm512_srli_epi32::<12>(e), six);
+            let d = _mm512_and_si512(_mm512_srli_epi32::<18>(e), six);
+            let bottom = _mm512_add_epi32(
+                _mm512_slli_epi32::<8>(a),
+                _mm512_mullo_epi32(_mm512_sub_epi32(b, a), fu),
+            );
+            let top = _mm512_add_epi32(
+                _mm512_slli_epi32::<8>(c),
+                _mm512_mullo_epi32(_mm512_sub_epi32(d, c), fu),
+            );
+            _mm512_srai_epi32::<14>(_mm512_add_epi32(
+                _mm512_slli_epi32::<8>(bottom),
+                _mm512_mullo_epi32(_mm512_sub_epi32(top, bottom), fv),
+            ))
+        };
+        // One load when the first and last lane share an index (monotone in c), else a gather.
+        let fetch = |base: *const i32, idx: __m512i| {
+            let first = _mm_cvtsi128_si32(_mm512_castsi512_si128(idx));
+            let last = _mm_extract_epi32::<3>(_mm512_extracti32x4_epi32::<3>(idx));
+            if first == last {
+                _mm512_set1_epi32(*base.add(first as usize))
+            } else {
+                _mm512_i32gather_epi32::<4>(idx, base)
+            }
+        };
+        // Byte j < 48 of the packed row: channel j % 3 of pixel j / 3.
+        let pack: [u8; 64] = std::array::from_fn(|j| {
+            if j < 48 {
+                (4 * (j / 3) + j % 3) as u8
+            } else {
+                0
+            }
+        });
+        let pack = _mm512_loadu_si512(pack.as_ptr() as *const _);
+        for r in 0..self.height {
+            let floor = (r >= self.sky_rows).then(|| self.floor_row(view, r));
+            let rv = _mm512_set1_epi32(r as i32);
+            let (mut fx, mut fy, dfx16, dfy16) = match &floor {
+                Some(fr) => (
+                    _mm512_add_epi32(
+                        _mm512_set1_epi32(fr.fx),
+                        _mm512_mullo_epi32(lane, _mm512_set1_epi32(fr.dfx)),
+                    ),
+                    _mm512_add_epi32(
+                        _mm512_set1_epi32(fr.fy),
+                        _mm512_mullo_epi32(lane, _mm512_set1_epi32(fr.dfy)),
+                    ),
+                    _mm512_set1_epi32(fr.dfx.wrapping_mul(L as i32)),
+                    _mm512_set1_epi32(fr.dfy.wrapping_mul(L as i32)),
+                ),
+                None => {
+                    let z = _mm512_setzero_si512();
+                    (z, z, z, z)
+                }
+            };
+            let row = out.as_mut_ptr().add(r * w * 3);
+            for c in (0..w).step_by(L) {
+                // SAFETY (all loads below): the column arrays hold w rounded up to 16 entries.
+                let ld = |v: &Vec<i32>| _mm512_loadu_si512(v.as_ptr().add(c) as *const _);
+                let wall: __mmask16 = _mm512_cmple_epi32_mask(ld(&cols.r0), rv)
+                    & _mm512_cmpgt_epi32_mask(ld(&cols.r1), rv);
+                let mut px = _mm512_setzero_si512();
+                if let Some(fr) = &floor {
+                    if wall != 0xFFFF {
+                        let quad = _mm512_or_si512(
+                            _mm512_sll_epi32(
+                                _mm512_and_si512(_mm512_srai_epi32::<15>(fy), qmask),
+                                qshift,
+                            ),
+                            _mm512_and_si512(_mm512_srai_epi32::<15>(fx), qmask),
+                        );
+                        // SAFETY: quad < 4·S·S = quads.len() (both coordinates masked).
+                        let corners = fetch(quads, quad);
+                        let base =
+                            _mm512_slli_epi32::<{ FLOOR_STRIDE_LOG2 }>(_mm512_srli_epi32::<24>(
+                                corners,
+                            ));
+                        let fu = _mm512_and_si512(_mm512_srai_epi32::<7>(fx), byte);
+                        let fv = _mm512_and_si512(_mm512_srai_epi32::<7>(fy), byte);
+                        let light = bilinear16(corners, fu, fv);
+                        let ushift = _mm_cvtsi32_si128(fr.ushift);
+                        let umask = _mm512_set1_epi32(fr.umask);
+                        let u = _mm512_and_si512(_mm512_sra_epi32(fx, ushift), umask);
+                        let tv = _mm512_and_si512(_mm512_sra_epi32(fy, ushift), umask);
+                        let t = _mm512_add_epi32(
+                            _mm512_add_epi32(base, _mm512_set1_epi32(fr.off)),
+                            _mm512_or_si512(_mm512_sll_epi32(tv, _mm_cvtsi32_si128(fr.vshift)), u),
+                        );
+                        // SAFETY: base is a floor texture's start and the offset lies inside its mip.
+                        px = shade16(_mm512_i32gather_epi32::<4>(t, floors), light);
+                    }
+                    fx = _mm512_add_epi32(fx, dfx16);
+                    fy = _mm512_add_epi32(fy, dfy16);
+                } else if wall != 0xFFFF {
+                    // SAFETY: row r < sky_rows of the padded table; idx < rows · P.
+                    let sky = _mm512_loadu_si512(sky_row.add(r * pw + c) as *const _);
+                    let idx = _mm512_or_si512(sky, ld(&cols.az));
+                    px = _mm512_i32gather_epi32::<4>(idx, sky_texels);
+                }
+                if wall != 0 {
+                    let v = _mm512_add_epi32(ld(&cols.v), _mm512_mullo_epi32(rv, ld(&cols.dv)));
+                    let t = _mm512_add_epi32(
+                        ld(&cols.base),
+                        _mm512_and_si512(_mm512_srai_epi32::<16>(v), ld(&cols.vmask)),
+                    );
+                    // SAFETY: for wall lanes, base + (v & vmask) lies inside the column's mip;
+                    // other lanes are not loaded (mask).
+                    let mut texel = _mm512_mask_i32gather_epi32::<4>(px, wall, t, walls);
+                    let decal = wall
+                        & _mm512_cmple_epi32_mask(ld(&cols.d0), rv)
+                        & _mm512_cmpgt_epi32_mask(ld(&cols.d1), rv);
+                    if decal != 0 {
+                        let dv =
+                            _mm512_add_epi32(ld(&cols.dvv), _mm512_mullo_epi32(rv, ld(&cols.ddv)));
+                        let dt = _mm512_add_epi32(
+                            ld(&cols.dbase),
+                            _mm512_and_si512(_mm512_srai_epi32::<16>(dv), ld(&cols.dmask)),
+                        );
+                        // SAFETY: for decal lanes, dbase + (dv & dmask) lies inside the
+                        // column's decal mip; other lanes are not loaded.
+                        texel = _mm512_mask_i32gather_epi32::<4>(texel, decal, dt, decals);
+                    }
+                    px = _mm512_mask_blend_epi32(wall, px, shade16(texel, ld(&cols.shade)));
+                }
+                let bytes = _mm512_permutexvar_epi8(pack, px);
+                let n = 3 * (w - c).min(L);
+                // SAFETY: the row's pixels c..c + n/3: n bytes inside `out` (masked store).
+                _mm512_mask_storeu_epi8(row.add(3 * c) as *mut i8, (1u64 << n) - 1, bytes);
+            }
+        }
     }
 
     /// Light (0..=255) of the floor at world (x, y), bilinear like the row pass.
@@ -1343,7 +1536,7 @@ mod tests {
     }
 
     #[test]
-    fn simd_and_scalar_row_passes_give_identical_bytes() {
+    fn avx512_avx2_and_scalar_row_passes_give_identical_bytes() {
         let grid = open_room();
         let mut themes = Themes::all_default();
         themes.0[0] = Theme { floor: 5, wall: 9 };
@@ -1357,6 +1550,7 @@ mod tests {
         for (w, h) in [(96, 72), (17, 13), (384, 288), (9, 7)] {
             let mut r = renderer(w, h);
             let (mut a, mut b) = (vec![0u8; w * h * 3], vec![1u8; w * h * 3]);
+            let mut c = vec![2u8; w * h * 3];
             for i in 0..12 {
                 let cam = Camera {
                     x: 130.0 + 53.0 * i as f32,
@@ -1369,16 +1563,27 @@ mod tests {
                     &cam,
                     &sprites,
                     &mut a,
-                    true,
+                    RowPass::Best,
                 );
                 r.render_with(
                     &scene(&grid, &themes, &lights(&grid)),
                     &cam,
                     &sprites,
                     &mut b,
-                    false,
+                    RowPass::Scalar,
                 );
-                assert!(a == b, "{w}×{h} view {i}: SIMD and scalar differ");
+                r.render_with(
+                    &scene(&grid, &themes, &lights(&grid)),
+                    &cam,
+                    &sprites,
+                    &mut c,
+                    RowPass::Avx2,
+                );
+                assert!(
+                    a == b,
+                    "{w}×{h} view {i}: the best row pass and scalar differ"
+                );
+                assert!(c == b, "{w}×{h} view {i}: AVX2 and scalar differ");
             }
         }
     }
