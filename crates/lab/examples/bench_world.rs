@@ -37,12 +37,16 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             .for_each(|a| *a = rng.gen_range(0..lab::NUM_ACTIONS as i64));
         lab.step(&actions, &mut buf)
     };
+    // `BENCH_WORLD_STEPS=n`: exactly n steps, no warm-up (for callgrind's instruction counts).
+    let fixed: Option<u64> = std::env::var("BENCH_WORLD_STEPS")
+        .ok()
+        .and_then(|v| v.parse().ok());
     let warm = Instant::now();
-    while warm.elapsed() < Duration::from_millis(500) {
+    while fixed.is_none() && warm.elapsed() < Duration::from_millis(500) {
         step(&mut lab)?;
     }
     let (start, cpu0, mut steps) = (Instant::now(), process_cpu_seconds(), 0u64);
-    while start.elapsed().as_secs_f64() < seconds {
+    while fixed.map_or(start.elapsed().as_secs_f64() < seconds, |n| steps < n) {
         step(&mut lab)?;
         steps += 1;
     }

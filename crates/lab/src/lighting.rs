@@ -59,6 +59,19 @@ pub fn place(grid: &Grid, rng: &mut impl Rng) -> Vec<Light> {
 /// Light (0..=255) at point `p` of a surface with unit normal `n`. `p` must lie in an open
 /// cell, outside the wall slabs (the renderer nudges its samples off the walls).
 pub fn light_at(grid: &Grid, lights: &[Light], p: [f32; 3], n: [f32; 3]) -> u8 {
+    light_with(lights, p, n, |l, horizontal| {
+        visible(grid, p, l, horizontal)
+    })
+}
+
+/// [`light_at`] with the wall test given: `seen((x, y), horizontal distance)` says whether the
+/// light at (x, y) is visible from `p` (the renderer traces its own cell table).
+pub fn light_with(
+    lights: &[Light],
+    p: [f32; 3],
+    n: [f32; 3],
+    seen: impl Fn((f32, f32), f32) -> bool,
+) -> u8 {
     let mut total = AMBIENT;
     for l in lights {
         let d = [l.x - p[0], l.y - p[1], LIGHT_Z - p[2]];
@@ -68,7 +81,7 @@ pub fn light_at(grid: &Grid, lights: &[Light], p: [f32; 3], n: [f32; 3]) -> u8 {
         }
         let d2 = d[0] * d[0] + d[1] * d[1] + d[2] * d[2];
         let cos = (n[0] * d[0] + n[1] * d[1] + n[2] * d[2]) / d2.sqrt();
-        if cos <= 0.0 || !visible(grid, p, (l.x, l.y), horizontal) {
+        if cos <= 0.0 || !seen((l.x, l.y), horizontal) {
             continue;
         }
         total += POINT_SCALE * l.intensity * cos / d2;

@@ -239,7 +239,7 @@ impl CellTable {
         }
     }
 
-    /// Samples the level's light on every open cell's floor and along its four sides.
+    /// Samples the level's light on every open cell's floor and along its walls.
     fn build_light(&mut self, scene: &Scene, side: usize) {
         let (grid, lights) = (scene.grid, scene.lights);
         let h = grid.height as i64;
@@ -259,8 +259,7 @@ impl CellTable {
                 for (i, column) in s.iter_mut().enumerate() {
                     for (j, v) in column.iter_mut().enumerate() {
                         let (x, y) = lighting::floor_sample(x0, y0, i, j);
-                        *v = lighting::light_at(grid, lights, [x, y, FLOOR_Z], [0.0, 0.0, 1.0])
-                            as u32;
+                        *v = self.light([x, y, FLOOR_Z], [0.0, 0.0, 1.0], lights) as u32;
                     }
                 }
                 let theme = scene.themes.get(grid.theme(row as i64, col as i64));
@@ -271,11 +270,48 @@ impl CellTable {
                 }
                 let cell = self.index(cx as i64, cy as i64);
                 for side in Side::ALL {
+                    let (dr, dc) = side.step();
+                    // Sides without a wall are only seen as a slab's 1-unit end face: the
+                    // cell's centre light does for them.
                     self.wall_light[cell * 4 + side_index(side)] =
-                        wall_samples(grid, lights, x0, y0, side);
+                        if grid.is_open(row as i64 + dr, col as i64 + dc) {
+                            [s[1][1].min(255) as u8; WALL_SAMPLES]
+                        } else {
+                            self.wall_samples(lights, x0, y0, side)
+                        };
                 }
             }
         }
+    }
+
+    /// [`lighting::light_with`], tracing this table's cells for the wall test (after
+    /// `build_cells`).
+    fn light(&self, p: [f32; 3], n: [f32; 3], lights: &[Light]) -> u8 {
+        let steps = 2 * (1usize << self.shift) + 4;
+        // SAFETY: `index` masks both coordinates to S − 1, so it is < S·S = sides.len().
+        let sides = |x, y| unsafe { *self.sides.get_unchecked(self.index(x, y)) };
+        lighting::light_with(lights, p, n, |(lx, ly), _| {
+            // The ray's parameter is 1 at the light: a face before that blocks it.
+            let ray = (lx - p[0], ly - p[1]);
+            trace(sides, (p[0], p[1]), ray, 1.0, steps).is_none_or(|hit| hit.t >= 1.0 - 1e-4)
+        })
+    }
+
+    /// Light along the face on `side` of the cell with south-west corner (x0, y0), at z = 50,
+    /// [`WALL_SAMPLES`] points from its west (south) end, 1.5 units off the wall slab.
+    fn wall_samples(&self, lights: &[Light], x0: f32, y0: f32, side: Side) -> [u8; WALL_SAMPLES] {
+        let off = WALL_THICKNESS + 0.5;
+        let z = WALL_HEIGHT / 2.0;
+        std::array::from_fn(|k| {
+            let a = (k as f32 / (WALL_SAMPLES - 1) as f32 * CELL_SIZE).clamp(off, CELL_SIZE - off);
+            let (p, n) = match side {
+                Side::North => ([x0 + a, y0 + CELL_SIZE - off, z], [0.0, -1.0, 0.0]),
+                Side::South => ([x0 + a, y0 + off, z], [0.0, 1.0, 0.0]),
+                Side::East => ([x0 + CELL_SIZE - off, y0 + a, z], [-1.0, 0.0, 0.0]),
+                Side::West => ([x0 + off, y0 + a, z], [1.0, 0.0, 0.0]),
+            };
+            self.light(p, n, lights)
+        })
     }
 
     #[inline(always)]
@@ -283,23 +319,6 @@ impl CellTable {
         let mask = (1i64 << self.shift) - 1;
         (((cy & mask) << self.shift) | (cx & mask)) as usize
     }
-}
-
-/// Light along the face on `side` of the cell with south-west corner (x0, y0), at z = 50,
-/// [`WALL_SAMPLES`] points from its west (south) end, 1.5 units off the wall slab.
-fn wall_samples(grid: &Grid, lights: &[Light], x0: f32, y0: f32, side: Side) -> [u8; WALL_SAMPLES] {
-    let off = WALL_THICKNESS + 0.5;
-    let z = WALL_HEIGHT / 2.0;
-    std::array::from_fn(|k| {
-        let a = (k as f32 / (WALL_SAMPLES - 1) as f32 * CELL_SIZE).clamp(off, CELL_SIZE - off);
-        let (p, n) = match side {
-            Side::North => ([x0 + a, y0 + CELL_SIZE - off, z], [0.0, -1.0, 0.0]),
-            Side::South => ([x0 + a, y0 + off, z], [0.0, 1.0, 0.0]),
-            Side::East => ([x0 + CELL_SIZE - off, y0 + a, z], [-1.0, 0.0, 0.0]),
-            Side::West => ([x0 + off, y0 + a, z], [1.0, 0.0, 0.0]),
-        };
-        lighting::light_at(grid, lights, p, n)
-    })
 }
 
 /// The wall strip of every column (structure of arrays, padded to a multiple of
@@ -372,7 +391,31 @@ struct Panorama {
     texels: Vec<u32>,
 }
 
+/// Panoramas built so far, by (texture set address, width, height): worlds of one size
+/// share one, which keeps N worlds' sky in one cache footprint and builds it once.
+type PanoramaKey = (usize, usize, usize);
+static PANORAMAS: std::sync::Mutex<Vec<(PanoramaKey, std::sync::Arc<Panorama>)>> =
+    std::sync::Mutex::new(Vec::new());
+
 impl Panorama {
+    /// The panorama for `textures` at this frame size, built on first use.
+    fn shared(
+        textures: &'static TextureSet,
+        width: usize,
+        height: usize,
+        focal: f32,
+    ) -> std::sync::Arc<Panorama> {
+        let key = (textures as *const TextureSet as usize, width, height);
+        // A poisoned lock only means another thread panicked while building: rebuild here.
+        let mut cache = PANORAMAS.lock().unwrap_or_else(|e| e.into_inner());
+        if let Some((_, p)) = cache.iter().find(|(k, _)| *k == key) {
+            return p.clone();
+        }
+        let p = std::sync::Arc::new(Panorama::new(&textures.sky, width, height, focal));
+        cache.push((key, p.clone()));
+        p
+    }
+
     fn new(sky: &textures::SkyBox, width: usize, height: usize, focal: f32) -> Panorama {
         let log2 = (4 * width.max(1)).next_power_of_two().trailing_zeros();
         let p = 1usize << log2;
@@ -431,7 +474,8 @@ pub struct Renderer {
     sky_rows: usize,
     /// Per floor row r ≥ sky_rows: f / (r + ½ − H/2), so that distance = (eye − 1) · this.
     row_scale: Vec<f32>,
-    sky: Panorama,
+    /// Shared by every renderer of this size and texture set ([`Panorama::shared`]).
+    sky: std::sync::Arc<Panorama>,
     textures: &'static TextureSet,
     columns: Columns,
     cells: CellTable,
@@ -451,7 +495,7 @@ impl Renderer {
             .collect();
         let col_angle = col_slope.iter().map(|s| s.atan().to_degrees()).collect();
         let sky_rows = height.div_ceil(2);
-        let sky = Panorama::new(&textures.sky, width, height, focal);
+        let sky = Panorama::shared(textures, width, height, focal);
         let padded = width.div_ceil(PAD) * PAD;
         let sky_row = (0..sky_rows * padded)
             .map(|i| {
