@@ -293,30 +293,31 @@ impl VecLab {
         let records = &mut self.records;
         let actions = &self.actions;
         let (observations, local_maps) = (&mut buf.observations, &mut buf.local_maps);
-        self.pool.install(|| {
-            worlds
-                .par_iter_mut()
-                .zip(observations.par_chunks_mut(obs_len))
-                .zip(local_maps.par_chunks_mut(map_len))
-                .zip(records.par_iter_mut())
-                .zip(actions.par_iter())
-                .for_each(|((((world, obs), map), record), &action)| {
-                    record.outcome = if step {
-                        world.step(action)
-                    } else {
-                        StepOutcome {
-                            reward: 0.0,
-                            done: true,
-                            frames: 0,
-                            episode: None,
-                        }
-                    };
-                    // Buffer sizes were checked above, so these cannot fail.
-                    let _ = world.render(obs);
-                    let _ = world.local_map(map);
-                    record.truth = world.ground_truth();
-                })
-        });
+        if self.pool.current_num_threads() == 1 {
+            // One thread: step on the caller's thread. Handing every step to the pool's one
+            // thread and waiting for it costs two futex wake-ups per step (PERFORMANCE.md).
+            let per_world = worlds
+                .iter_mut()
+                .zip(observations.chunks_mut(obs_len))
+                .zip(local_maps.chunks_mut(map_len))
+                .zip(records.iter_mut())
+                .zip(actions.iter());
+            for ((((world, obs), map), record), &action) in per_world {
+                advance(world, obs, map, record, action, step);
+            }
+        } else {
+            self.pool.install(|| {
+                worlds
+                    .par_iter_mut()
+                    .zip(observations.par_chunks_mut(obs_len))
+                    .zip(local_maps.par_chunks_mut(map_len))
+                    .zip(records.par_iter_mut())
+                    .zip(actions.par_iter())
+                    .for_each(|((((world, obs), map), record), &action)| {
+                        advance(world, obs, map, record, action, step)
+                    })
+            });
+        }
         for (i, r) in self.records.iter().enumerate() {
             buf.rewards[i] = r.outcome.reward;
             buf.dones[i] = r.outcome.done;
@@ -331,4 +332,29 @@ impl VecLab {
         }
         Ok(())
     }
+}
+
+/// One world's share of a [`VecLab`] step (or of the initial observation when `!step`).
+fn advance(
+    world: &mut World,
+    obs: &mut [u8],
+    map: &mut [f32],
+    record: &mut Record,
+    action: Action,
+    step: bool,
+) {
+    record.outcome = if step {
+        world.step(action)
+    } else {
+        StepOutcome {
+            reward: 0.0,
+            done: true,
+            frames: 0,
+            episode: None,
+        }
+    };
+    // Buffer sizes were checked by the caller, so these cannot fail.
+    let _ = world.render(obs);
+    let _ = world.local_map(map);
+    record.truth = world.ground_truth();
 }
