@@ -459,8 +459,15 @@ fn vec_lab_is_byte_identical_on_one_and_two_threads() {
 
 #[test]
 fn vec_lab_world_i_matches_a_lone_world_with_its_seed() {
+    // 2 threads (the pool) and 1 thread (the caller's thread) must both match.
+    for threads in [2, 1] {
+        vec_lab_matches_lone_world(threads);
+    }
+}
+
+fn vec_lab_matches_lone_world(threads: usize) {
     let task = TaskConfig::named("smoke").unwrap();
-    let mut lab = VecLab::new(&task, 9, 3, 2).unwrap();
+    let mut lab = VecLab::new(&task, 9, 3, threads).unwrap();
     let mut lone = World::new(&task, lab::vec_env::world_seed(9, 2)).unwrap();
     let mut buf = lab.buffers();
     let mut frame = vec![0u8; 96 * 72 * 3];
