@@ -459,8 +459,15 @@ fn vec_lab_is_byte_identical_on_one_and_two_threads() {
 
 #[test]
 fn vec_lab_world_i_matches_a_lone_world_with_its_seed() {
+    // 2 threads (the pool) and 1 thread (the caller's thread) must both match.
+    for threads in [2, 1] {
+        vec_lab_matches_lone_world(threads);
+    }
+}
+
+fn vec_lab_matches_lone_world(threads: usize) {
     let task = TaskConfig::named("smoke").unwrap();
-    let mut lab = VecLab::new(&task, 9, 3, 2).unwrap();
+    let mut lab = VecLab::new(&task, 9, 3, threads).unwrap();
     let mut lone = World::new(&task, lab::vec_env::world_seed(9, 2)).unwrap();
     let mut buf = lab.buffers();
     let mut frame = vec![0u8; 96 * 72 * 3];
@@ -498,4 +505,49 @@ fn vec_lab_world_i_matches_a_lone_world_with_its_seed() {
         }
     }
     assert_eq!(dones, 1);
+}
+
+#[test]
+fn decals_follow_the_formula_and_the_seed() {
+    let task = TaskConfig::named("stage1").unwrap();
+    let a = World::new(&task, 5).unwrap();
+    let faces = lab::decals::faces(a.grid());
+    let expected = ((0.5 + 0.1 * faces.len() as f64).floor() as usize).min(80);
+    assert_eq!(a.decals().len(), expected, "{} faces", faces.len());
+    assert!(expected > 0);
+    for d in a.decals() {
+        assert!(faces.contains(&d.face), "{d:?}");
+    }
+    let b = World::new(&task, 5).unwrap();
+    assert_eq!(a.decals(), b.decals(), "same seed, same decals");
+    assert_eq!(a.lights(), b.lights(), "same seed, same lights");
+    let c = World::new(&task, 6).unwrap();
+    assert_ne!(a.decals(), c.decals());
+    // Lights: one per open cell of the (H − 1 − row + col)-even checkerboard.
+    let g = a.grid();
+    let lit = (0..g.height)
+        .flat_map(|r| (0..g.width).map(move |c| (r, c)))
+        .filter(|&(r, c)| g.is_open(r as i64, c as i64) && (g.height - 1 - r + c) & 1 == 0)
+        .count();
+    assert_eq!(a.lights().len(), lit);
+}
+
+#[test]
+fn same_seed_same_frames_with_decals_and_sky() {
+    let task = TaskConfig::named("stage1").unwrap();
+    let frames = |seed| {
+        let mut w = World::new(&task, seed).unwrap();
+        let mut rng = Pcg64::seed_from_u64(9);
+        let mut all = vec![];
+        let mut frame = vec![0u8; 96 * 72 * 3];
+        for _ in 0..40 {
+            w.step(Action::ALL[rng.gen_range(0..6)]);
+            w.render(&mut frame).unwrap();
+            all.extend_from_slice(&frame);
+        }
+        all
+    };
+    let a = frames(2);
+    assert!(a == frames(2), "same seed, different frames");
+    assert!(a != frames(3));
 }
