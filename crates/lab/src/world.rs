@@ -25,6 +25,10 @@
 //! * **Episode end.** The step that uses the last frame returns `done = true`,
 //!   and the world has already reset: everything observed afterwards is the
 //!   first state of the next episode (IMPALA convention, AGENT_SPEC §2).
+//!   [`World::set_auto_reset`]`(false)` defers that reset instead (Gymnasium
+//!   convention: the last state of an episode stays observable until
+//!   [`World::reset`] or the next frame starts the next episode); the sequence of
+//!   episodes drawn from the world seed is the same either way.
 //! * **Themes.** Theme 0 (corridors, doorways) is the default (floor 0, wall 0,
 //!   ENV_SPEC §4); each room variation 1..=max_variations gets a floor and a wall
 //!   drawn uniformly from the 20 + 20.
@@ -196,6 +200,8 @@ pub struct World {
     level_frame: u32,
     episode_return: f32,
     restart_pending: bool,
+    /// Start the next episode inside the frame that ends one (default), or on the next call.
+    auto_reset: bool,
     maze_fallbacks: u64,
     wall_violations: u64,
     renderer: Renderer,
@@ -231,6 +237,7 @@ impl World {
             level_frame: 0,
             episode_return: 0.0,
             restart_pending: false,
+            auto_reset: true,
             maze_fallbacks: 0,
             wall_violations: 0,
             renderer: Renderer::new(task.observation.width, task.observation.height),
@@ -265,6 +272,10 @@ impl World {
 
     /// One engine frame: pending level restart, move, pickups, clock (ENV_SPEC §9.7, §5–7).
     pub fn frame(&mut self, action: Action) -> StepOutcome {
+        if self.episode_over() {
+            // Only reachable with auto-reset off: the deferred reset happens now.
+            self.new_episode();
+        }
         if self.restart_pending {
             self.restart_pending = false;
             self.level += 1;
@@ -303,9 +314,30 @@ impl World {
                 levels_cleared: self.levels_cleared,
                 frames: self.episode_frame,
             });
-            self.new_episode();
+            if self.auto_reset {
+                self.new_episode();
+            }
         }
         outcome
+    }
+
+    /// With `on` (the default) the frame that ends an episode starts the next one
+    /// (IMPALA convention); with `on = false` the world keeps the episode's last
+    /// state ([`World::episode_over`]) until [`World::reset`] or the next frame.
+    pub fn set_auto_reset(&mut self, on: bool) {
+        self.auto_reset = on;
+    }
+
+    /// The episode's last frame has run and its reset is still deferred
+    /// (only with [`World::set_auto_reset`]`(false)`).
+    pub fn episode_over(&self) -> bool {
+        self.episode_frame >= self.task.episode_frames()
+    }
+
+    /// Abandons the current episode (finished or not) and starts the next one
+    /// drawn from the world seed, exactly as an episode end would.
+    pub fn reset(&mut self) {
+        self.new_episode();
     }
 
     /// §5 pickup test with d = player − apple: −50 ≤ dx ≤ 44, |dy| ≤ 36, |dz| ≤ 36.

@@ -237,6 +237,51 @@ fn episodes_are_5400_frames_and_done_comes_at_the_last_step() {
     }
 }
 
+#[test]
+fn deferred_reset_keeps_the_last_state_and_draws_the_same_episodes() {
+    let task = TaskConfig::named("smoke").unwrap();
+    let steps = task.episode_steps();
+    let mut auto = World::new(&task, 9).unwrap();
+    let mut deferred = World::new(&task, 9).unwrap();
+    deferred.set_auto_reset(false);
+    let mut rng = Pcg64::seed_from_u64(2);
+    let (mut a_view, mut d_view) = (vec![0u8; 72 * 96 * 3], vec![0u8; 72 * 96 * 3]);
+    for episode in 0..3 {
+        for step in 1..=steps {
+            let action = Action::ALL[rng.gen_range(0..6)];
+            let (a, d) = (auto.step(action), deferred.step(action));
+            assert_eq!(a, d, "episode {episode} step {step}");
+            if step < steps {
+                assert!(!deferred.episode_over());
+                assert_eq!(auto.ground_truth(), deferred.ground_truth());
+            }
+        }
+        // The deferred world still shows the episode's last frame; the other has moved on.
+        assert!(deferred.episode_over() && !auto.episode_over());
+        let last = deferred.ground_truth();
+        assert_eq!(last.frames_left, 0);
+        assert_ne!(last, auto.ground_truth());
+        // Alternate the two ways out of the deferred state: reset(), or just the next step.
+        if episode % 2 == 0 {
+            deferred.reset();
+            assert_eq!(auto.ground_truth(), deferred.ground_truth());
+            auto.render(&mut a_view).unwrap();
+            deferred.render(&mut d_view).unwrap();
+            assert_eq!(a_view, d_view);
+        }
+    }
+    // reset() mid-episode abandons it: same as an auto world that ran to its end.
+    let mut w = World::new(&task, 9).unwrap();
+    w.step(Action::Forward);
+    w.reset();
+    let mut fresh = World::new(&task, 9).unwrap();
+    for _ in 0..steps {
+        fresh.step(Action::Forward);
+    }
+    assert_eq!(w.ground_truth(), fresh.ground_truth());
+    assert_eq!(w.episode_seed(), fresh.episode_seed());
+}
+
 /// Independent check: the 30 × 30 box against every `*` cell grown by 1 nearby.
 fn inside_a_wall(world: &World) -> bool {
     let t = world.ground_truth();
