@@ -24,5 +24,5 @@ def register_envs():
             id=env_id,
             entry_point="impala_lm.env:ImpalaLMEnv",
             vector_entry_point="impala_lm.vector:ImpalaLMVectorEnv",
-            kwargs={} if task is None else {"task": task},
+            kwargs={"task": task},
         )
