@@ -221,6 +221,9 @@ fn new_view<'py>(py: Python<'py>, h: usize, w: usize) -> Bound<'py, PyArray3<u8>
     PyArray3::<u8>::zeros(py, [h, w, 3], false)
 }
 
+/// `(obs, reward, episode_ended, info)` of [`PyWorld::step_observe`].
+type StepObserved<'py> = (Bound<'py, PyArray3<u8>>, f64, bool, Bound<'py, PyDict>);
+
 /// One world with the deferred (Gymnasium) reset; `impala_lm.ImpalaLMEnv` wraps it.
 #[pyclass(module = "impala_lm._lab", name = "World")]
 pub struct PyWorld {
@@ -228,25 +231,24 @@ pub struct PyWorld {
 }
 
 impl PyWorld {
-    fn view<'py>(&mut self, py: Python<'py>) -> Bound<'py, PyArray3<u8>> {
+    fn view<'py>(&mut self, py: Python<'py>) -> PyResult<Bound<'py, PyArray3<u8>>> {
         let t = self.world.task().observation;
         let array = new_view(py, t.height, t.width);
         // SAFETY: `array` was just created here, is C-contiguous and no Python code
         // can see it yet, so this is the only reference to its data.
-        let out = unsafe { array.as_slice_mut() }.expect("a new array is contiguous");
+        let out = unsafe { array.as_slice_mut() }?;
         let world = &mut self.world;
-        // The buffer has the task's size, so render cannot fail.
-        py.detach(|| world.render(out)).expect("view buffer sized for the task");
-        array
+        py.detach(|| world.render(out)).map_err(lab_err)?;
+        Ok(array)
     }
 
-    fn map<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray2<f32>> {
+    fn map<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArray2<f32>>> {
         let s = self.world.task().local_map.size;
         let array = PyArray2::<f32>::zeros(py, [s, s], false);
         // SAFETY: as in `view`: a new, contiguous, unshared array.
-        let out = unsafe { array.as_slice_mut() }.expect("a new array is contiguous");
-        self.world.local_map(out).expect("map buffer sized for the task");
-        array
+        let out = unsafe { array.as_slice_mut() }?;
+        self.world.local_map(out).map_err(lab_err)?;
+        Ok(array)
     }
 }
 
@@ -276,17 +278,12 @@ impl PyWorld {
         py: Python<'py>,
         action: i64,
         local_map: bool,
-    ) -> PyResult<(
-        Bound<'py, PyArray3<u8>>,
-        f64,
-        bool,
-        Bound<'py, PyDict>,
-    )> {
+    ) -> PyResult<StepObserved<'py>> {
         let action = parse_action(action)?;
         let world = &mut self.world;
         let out = py.detach(|| world.step(action));
-        let obs = self.view(py);
-        let map = local_map.then(|| self.map(py));
+        let obs = self.view(py)?;
+        let map = local_map.then(|| self.map(py)).transpose()?;
         let info = truth_dict(py, &self.world.ground_truth(), map)?;
         if let Some(summary) = &out.episode {
             info.set_item("episode", episode_dict(py, summary)?)?;
@@ -300,8 +297,8 @@ impl PyWorld {
         py: Python<'py>,
         local_map: bool,
     ) -> PyResult<(Bound<'py, PyArray3<u8>>, Bound<'py, PyDict>)> {
-        let obs = self.view(py);
-        let map = local_map.then(|| self.map(py));
+        let obs = self.view(py)?;
+        let map = local_map.then(|| self.map(py)).transpose()?;
         let info = truth_dict(py, &self.world.ground_truth(), map)?;
         Ok((obs, info))
     }
@@ -319,7 +316,7 @@ impl PyWorld {
     }
 
     /// The current view, `[H, W, 3]` u8.
-    fn render<'py>(&mut self, py: Python<'py>) -> Bound<'py, PyArray3<u8>> {
+    fn render<'py>(&mut self, py: Python<'py>) -> PyResult<Bound<'py, PyArray3<u8>>> {
         self.view(py)
     }
 
@@ -329,7 +326,7 @@ impl PyWorld {
     }
 
     /// The local map now, `[S, S]` f32 (1 wall/outside, 0 free, row 0 at the top).
-    fn local_map<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray2<f32>> {
+    fn local_map<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArray2<f32>>> {
         self.map(py)
     }
 
@@ -418,6 +415,18 @@ impl Slot {
     }
 }
 
+/// `(observations [N, H, W, 3], local maps [N, S, S] if asked for)` of one pass.
+type Views<'py> = (Bound<'py, PyArray4<u8>>, Option<Bound<'py, PyArray3<f32>>>);
+
+/// `(obs, rewards, terminations, truncations, info)` of [`VecWorlds::step`].
+type VecStep<'py> = (
+    Bound<'py, PyArray4<u8>>,
+    Bound<'py, PyArray1<f64>>,
+    Bound<'py, PyArray1<bool>>,
+    Bound<'py, PyArray1<bool>>,
+    Bound<'py, PyDict>,
+);
+
 /// N worlds stepped together (module header); `impala_lm.ImpalaLMVectorEnv` wraps it.
 #[pyclass(module = "impala_lm._lab", name = "VecWorlds")]
 pub struct VecWorlds {
@@ -443,7 +452,7 @@ impl VecWorlds {
         &mut self,
         py: Python<'py>,
         pass: impl Fn(usize) -> Pass + Sync + Send,
-    ) -> (Bound<'py, PyArray4<u8>>, Option<Bound<'py, PyArray3<f32>>>) {
+    ) -> PyResult<Views<'py>> {
         let (n, h, w) = (
             self.slots.len(),
             self.task.observation.height,
@@ -457,10 +466,11 @@ impl VecWorlds {
         // SAFETY: both arrays were just created here, are C-contiguous and are not yet
         // visible to Python, so these are the only references to their data; they stay
         // alive (bound to `py`) for the whole detached section below.
-        let obs_data = unsafe { obs.as_slice_mut() }.expect("a new array is contiguous");
-        let map_data = maps
-            .as_ref()
-            .map(|m| unsafe { m.as_slice_mut() }.expect("a new array is contiguous"));
+        let obs_data = unsafe { obs.as_slice_mut() }?;
+        let map_data = match &maps {
+            Some(m) => Some(unsafe { m.as_slice_mut() }?),
+            None => None,
+        };
         let slots = &mut self.slots;
         let pool = &self.pool;
         py.detach(move || {
@@ -482,7 +492,7 @@ impl VecWorlds {
                 None => jobs.into_iter().for_each(work),
             }
         });
-        (obs, maps)
+        Ok((obs, maps))
     }
 
     /// The vector info dict: every ground-truth field as an `[N, …]` array with an
@@ -663,32 +673,24 @@ impl VecWorlds {
                     slots
                         .par_iter_mut()
                         .zip(seeds.par_iter().zip(mask.par_iter()))
-                        .map(job)
-                        .collect::<Result<(), LabError>>()
+                        .try_for_each(job)
                 }),
-                None => slots.iter_mut().zip(pairs).map(job).collect(),
+                None => slots.iter_mut().zip(pairs).try_for_each(job),
             }
         })
         .map_err(lab_err)?;
-        let (obs, maps) = self.pass(py, |_| Pass::Observe);
+        let (obs, maps) = self.pass(py, |_| Pass::Observe)?;
         Ok((obs, self.infos(py, maps)?))
     }
 
     /// One step of every world: `(obs, rewards, terminations, truncations, info)`.
     /// A world whose episode ended at the previous step is reset instead (its action
     /// ignored, reward 0): Gymnasium's `NEXT_STEP` autoreset.
-    #[allow(clippy::type_complexity)]
     fn step<'py>(
         &mut self,
         py: Python<'py>,
         actions: PyReadonlyArray1<'py, i64>,
-    ) -> PyResult<(
-        Bound<'py, PyArray4<u8>>,
-        Bound<'py, PyArray1<f64>>,
-        Bound<'py, PyArray1<bool>>,
-        Bound<'py, PyArray1<bool>>,
-        Bound<'py, PyDict>,
-    )> {
+    ) -> PyResult<VecStep<'py>> {
         let n = self.slots.len();
         let given = actions.as_slice()?;
         if given.len() != n {
@@ -702,7 +704,7 @@ impl VecWorlds {
                 .map_err(|e| PyValueError::new_err(format!("actions[{i}]: {e}")))?;
         }
         let actions = self.actions.clone();
-        let (obs, maps) = self.pass(py, |i| Pass::Step(actions[i]));
+        let (obs, maps) = self.pass(py, |i| Pass::Step(actions[i]))?;
         let rewards: Vec<f64> = self.slots.iter().map(|s| s.record.reward as f64).collect();
         let truncated: Vec<bool> = self.slots.iter().map(|s| s.record.done).collect();
         let info = self.infos(py, maps)?;
