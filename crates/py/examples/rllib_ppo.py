@@ -125,6 +125,11 @@ def main():
         history.append(row)
         print(json.dumps(row), flush=True)
     resources = ray.cluster_resources()
+    # What each remote env runner actually steps (and on which host and process).
+    envs = algo.env_runner_group.foreach_env_runner(
+        lambda r: f"{type(r.env.unwrapped).__name__}(num_envs={r.env.num_envs}) pid {os.getpid()}",
+        local_env_runner=False,
+    )
     summary = {
         "task": args.task,
         "algorithm": "RLlib PPO (new API stack)",
@@ -132,6 +137,7 @@ def main():
         "envs_per_runner": args.envs_per_runner,
         "ray": ray.__version__,
         "cluster_cpus": resources.get("CPU"),
+        "env_runner_envs": envs,
         "iterations": history,
     }
     with open(os.path.join(args.out, "result.json"), "w") as f:
