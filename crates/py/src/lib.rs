@@ -474,6 +474,8 @@ impl VecWorlds {
         let slots = &mut self.slots;
         let pool = &self.pool;
         py.detach(move || {
+            // One job per world: its slot and its slices of the new arrays (a Vec of N
+            // references per step is the only allocation besides the returned arrays).
             type Job<'a> = (usize, &'a mut Slot, &'a mut [u8], Option<&'a mut [f32]>);
             let mut jobs: Vec<Job> = slots
                 .iter_mut()
