@@ -35,6 +35,15 @@ pub enum EvalError {
         /// What serde_json said.
         source: serde_json::Error,
     },
+    /// A stop was requested (SIGINT/SIGTERM) before the evaluation finished.
+    #[error(
+        "stopped by a signal after {episodes} episodes; no evaluation file written (it holds \
+         complete runs only), run the same command again"
+    )]
+    Interrupted {
+        /// Episodes finished before the stop.
+        episodes: usize,
+    },
     /// A learned agent failed (checkpoint loading, inference).
     #[error("agent: {0}")]
     Agent(String),

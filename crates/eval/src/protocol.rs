@@ -68,6 +68,32 @@ pub fn evaluate(
     })
 }
 
+/// [`evaluate`] that ends early when `stop` is set (SIGINT/SIGTERM): the episode in progress
+/// finishes, then [`EvalError::Interrupted`] is returned. No partial file: an evaluation file
+/// holds complete runs only.
+pub fn evaluate_until(
+    cfg: &EvalConfig,
+    agent: &mut dyn Agent,
+    stop: &impala::signal::StopFlag,
+    mut progress: impl FnMut(u32, u32, &EvalEpisode),
+) -> Result<EvalFile, EvalError> {
+    let mut done = 0usize;
+    evaluate_with(cfg, |run, episode| {
+        if stop.is_set() {
+            return Err(EvalError::Interrupted { episodes: done });
+        }
+        let result = play_episode(
+            &cfg.task,
+            world_seed(cfg.seed, run, episode),
+            agent_seed(cfg.seed, run, episode),
+            agent,
+        )?;
+        done += 1;
+        progress(run, episode, &result);
+        Ok(result)
+    })
+}
+
 /// The protocol's bookkeeping with any episode player: `play(run, episode)` for every run
 /// and episode in order, run means, and the file.
 pub fn evaluate_with(

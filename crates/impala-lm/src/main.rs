@@ -3,6 +3,7 @@
 
 mod cmd;
 
+use std::io::IsTerminal;
 use std::process::ExitCode;
 
 use clap::{Parser, Subcommand};
@@ -39,6 +40,28 @@ enum Command {
     Experiment(cmd::experiment::Args),
 }
 
+/// Whether log lines carry ANSI colour: only on a terminal, and never with `NO_COLOR` set
+/// (<https://no-color.org>).
+fn log_colour(stderr_is_terminal: bool) -> bool {
+    stderr_is_terminal && std::env::var_os("NO_COLOR").is_none_or(|v| v.is_empty())
+}
+
+/// The error and its causes, `outer: inner: …`, leaving out a cause whose text the message
+/// already holds (library errors often print their source themselves).
+fn chain_message(err: &anyhow::Error) -> String {
+    let mut message = String::new();
+    for cause in err.chain() {
+        let text = cause.to_string();
+        if message.is_empty() {
+            message = text;
+        } else if !message.contains(&text) {
+            message.push_str(": ");
+            message.push_str(&text);
+        }
+    }
+    message
+}
+
 fn main() -> ExitCode {
     let cli = Cli::parse();
     tracing_subscriber::fmt()
@@ -47,6 +70,8 @@ fn main() -> ExitCode {
                 .unwrap_or_else(|_| tracing_subscriber::EnvFilter::new("info")),
         )
         .with_writer(std::io::stderr)
+        // Colour only on a terminal: a log redirected to a file or pipe stays plain text.
+        .with_ansi(log_colour(std::io::stderr().is_terminal()))
         .init();
     let result = match cli.command {
         Command::Maze(args) => cmd::maze::run(args),
@@ -61,10 +86,34 @@ fn main() -> ExitCode {
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,
+        // Already explained; 130 is the shell's status of a command ended by SIGINT.
+        Err(err) if err.is::<cmd::Interrupted>() => ExitCode::from(130),
         Err(err) => {
-            eprintln!("impala-lm: error: {err:#}");
+            eprintln!("impala-lm: error: {}", chain_message(&err));
             // Exit code 2: the input was wrong (bad flags, bad configuration, bad files).
             ExitCode::from(2)
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn causes_already_in_the_message_are_not_repeated() {
+        let io = std::io::Error::other("File too large");
+        let err = anyhow::Error::new(impala::TrainError::io("/r/ckpt", io)).context("training into /r");
+        assert_eq!(
+            chain_message(&err),
+            "training into /r: writing /r/ckpt: File too large"
+        );
+        let err = anyhow::anyhow!("inner").context("outer");
+        assert_eq!(chain_message(&err), "outer: inner");
+    }
+
+    #[test]
+    fn colour_only_on_a_terminal() {
+        assert!(!log_colour(false));
     }
 }

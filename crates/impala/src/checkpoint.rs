@@ -165,6 +165,24 @@ impl CheckpointDir {
         }
     }
 
+    /// The checkpoints a user's `--checkpoint PATH` names when `PATH` is a directory: those of
+    /// a run directory (`PATH/checkpoints/`) or of a checkpoints folder (`PATH` itself); `None`
+    /// when neither holds a `ckpt-*.safetensors`.
+    pub fn of_run_or_folder(path: &Path) -> Result<Option<CheckpointDir>, CheckpointError> {
+        for dir in [path.join("checkpoints"), path.to_path_buf()] {
+            let cd = CheckpointDir::new(dir, 1);
+            if !cd.list()?.is_empty() {
+                return Ok(Some(cd));
+            }
+        }
+        Ok(None)
+    }
+
+    /// The directory managed.
+    pub fn dir(&self) -> &Path {
+        &self.dir
+    }
+
     /// The file name of the checkpoint at `frames` learner frames.
     pub fn path_for(&self, frames: u64) -> PathBuf {
         self.dir.join(format!("ckpt-{frames:013}.safetensors"))
@@ -198,7 +216,43 @@ impl CheckpointDir {
         Ok(out)
     }
 
+    /// Whether `name` is a temp file of an unfinished checkpoint write: ours
+    /// (`.ckpt-*.safetensors.tmp<pid>`, see [`crate::output::atomic_write`]) or the agent's
+    /// (`ckpt-*.agent.tmp` and its own `ckpt-*.agent.safetensors.tmp`). A process killed
+    /// mid-write leaves one behind; none ends in `.safetensors`, so [`CheckpointDir::list`]
+    /// never offers one.
+    pub fn is_temp_name(name: &str) -> bool {
+        (name.starts_with(".ckpt-") || name.starts_with("ckpt-")) && name.contains(".tmp")
+    }
+
+    /// Deletes temp files left by writes that never finished (a killed process); returns how
+    /// many. They never carry a checkpoint's final name, so nothing reads them.
+    pub fn remove_stale_temps(&self) -> Result<usize, CheckpointError> {
+        let entries = match std::fs::read_dir(&self.dir) {
+            Ok(e) => e,
+            Err(e) if e.kind() == std::io::ErrorKind::NotFound => return Ok(0),
+            Err(source) => {
+                return Err(CheckpointError::Io {
+                    path: self.dir.clone(),
+                    source,
+                })
+            }
+        };
+        let mut n = 0;
+        for entry in entries.flatten() {
+            if Self::is_temp_name(&entry.file_name().to_string_lossy()) {
+                let path = entry.path();
+                std::fs::remove_file(&path)
+                    .map_err(|source| CheckpointError::Io { path, source })?;
+                n += 1;
+            }
+        }
+        Ok(n)
+    }
+
     /// Writes `ckpt` atomically and deletes all but the newest K. Returns the file written.
+    /// On failure (full disk, read-only directory) the error names the file, no partial file
+    /// is left, and the checkpoints already there are untouched.
     pub fn save(&self, ckpt: &Checkpoint) -> Result<PathBuf, CheckpointError> {
         let path = self.path_for(ckpt.meta.frames);
         std::fs::create_dir_all(&self.dir).map_err(|source| CheckpointError::Io {

@@ -9,7 +9,8 @@ use std::path::{Path, PathBuf};
 use serde::{Deserialize, Serialize};
 
 /// Writes `bytes` to `path` atomically: a temp file in the same directory, fsync, rename, then
-/// fsync of the directory, so a reader sees the old or the new file, never a torn one.
+/// fsync of the directory, so a reader sees the old or the new file, never a torn one. On failure
+/// the temp file is removed and the previous file under `path` is untouched.
 pub fn atomic_write(path: &Path, bytes: &[u8]) -> std::io::Result<()> {
     let dir = path
         .parent()
@@ -23,12 +24,18 @@ pub fn atomic_write(path: &Path, bytes: &[u8]) -> std::io::Result<()> {
         name.to_string_lossy(),
         std::process::id()
     ));
-    {
+    let written = (|| {
         let mut f = File::create(&tmp)?;
         f.write_all(bytes)?;
         f.sync_all()?;
+        std::fs::rename(&tmp, path)
+    })();
+    if let Err(e) = written {
+        // Full disk, size limit, read-only directory: nothing half-written stays behind, and the
+        // file under the final name is the previous one.
+        let _ = std::fs::remove_file(&tmp);
+        return Err(e);
     }
-    std::fs::rename(&tmp, path)?;
     if let Ok(d) = File::open(dir) {
         // Persist the rename; not every file system supports fsync on a directory.
         let _ = d.sync_all();

@@ -175,9 +175,18 @@ fn save_checkpoint(
     if let Some(parent) = tmp.parent() {
         std::fs::create_dir_all(parent).map_err(|e| TrainError::io(parent, e))?;
     }
-    learner.save(&tmp).map_err(agent_error)?;
-    let bytes = std::fs::read(&tmp).map_err(|e| TrainError::io(&tmp, e))?;
+    dir.remove_stale_temps()?;
+    let saved = learner.save(&tmp);
+    let bytes = saved
+        .map_err(|e| TrainError::io(&tmp, std::io::Error::other(e.to_string())))
+        .and_then(|()| std::fs::read(&tmp).map_err(|e| TrainError::io(&tmp, e)));
+    // Also on failure (full disk): no partial file stays behind (the agent's own temp file
+    // included).
     let _ = std::fs::remove_file(&tmp);
+    if bytes.is_err() {
+        let _ = dir.remove_stale_temps();
+    }
+    let bytes = bytes?;
     let st = safetensors::SafeTensors::deserialize(&bytes)
         .map_err(|e| TrainError::Agent(format!("the agent wrote an unreadable checkpoint: {e}")))?;
     let (_, header) = safetensors::SafeTensors::read_metadata(&bytes)
@@ -334,6 +343,8 @@ pub fn train(opts: TrainOptions) -> Result<TrainOutcome, TrainError> {
         crossbeam_channel::bounded::<Trajectory>(capacity + 2 * cfg.hyper.batch_size);
     let (event_tx, event_rx) = crossbeam_channel::unbounded::<ActorEvent>();
     let actor_stop = StopFlag::new();
+    // Any early return (a metrics write failing on a full disk) stops the actors too.
+    let _stop_actors = StopOnDrop(actor_stop.clone());
     let shared = Arc::new(ActorShared {
         stop: actor_stop.clone(),
         params: Arc::clone(&params),
@@ -566,7 +577,14 @@ pub fn train(opts: TrainOptions) -> Result<TrainOutcome, TrainError> {
                 wall,
                 shared.env_frames.load(Ordering::SeqCst),
             );
-            checkpoint_path = Some(save_checkpoint(&learner, &ckdir, meta)?);
+            match save_checkpoint(&learner, &ckdir, meta) {
+                Ok(path) => checkpoint_path = Some(path),
+                Err(e) => {
+                    // Full disk or read-only: stop cleanly; the previous checkpoint stays.
+                    failure = Some(e);
+                    break false;
+                }
+            }
             last_checkpoint = Instant::now();
         }
         wait_start = Instant::now();
@@ -591,8 +609,13 @@ pub fn train(opts: TrainOptions) -> Result<TrainOutcome, TrainError> {
         .map_err(|e| TrainError::io(run.learner(), e))?;
     tb.flush().map_err(|e| TrainError::io(run.tb(), e))?;
     let diverged = matches!(failure, Some(TrainError::Diverged { .. }));
-    // After divergence the last good checkpoint stays the newest one.
-    if opts.checkpoints && !diverged {
+    let write_failed = matches!(
+        failure,
+        Some(TrainError::Checkpoint(_) | TrainError::Io { .. })
+    );
+    // After divergence the last good checkpoint stays the newest one; after a failed write
+    // another attempt would fail the same way.
+    if opts.checkpoints && !diverged && !write_failed {
         let meta = meta_now(
             frames,
             steps,
@@ -617,7 +640,11 @@ pub fn train(opts: TrainOptions) -> Result<TrainOutcome, TrainError> {
         finished: frames >= cfg.total_frames,
     };
     let text = serde_json::to_string_pretty(&summary).expect("the summary serializes");
-    atomic_write(&run.summary(), text.as_bytes()).map_err(|e| TrainError::io(run.summary(), e))?;
+    let written =
+        atomic_write(&run.summary(), text.as_bytes()).map_err(|e| TrainError::io(run.summary(), e));
+    if let (Err(e), None) = (written, &failure) {
+        return Err(e);
+    }
     progress.update(
         frames,
         (frames - session_start_frames) as f64 / session_s.max(1e-9),
@@ -646,6 +673,15 @@ pub fn train(opts: TrainOptions) -> Result<TrainOutcome, TrainError> {
         mean_wait_s: wait_s / n,
         mean_policy_lag: lag_sum / n,
     })
+}
+
+/// Requests a stop when dropped.
+struct StopOnDrop(StopFlag);
+
+impl Drop for StopOnDrop {
+    fn drop(&mut self) {
+        self.0.stop();
+    }
 }
 
 fn ckdir_display(run: &RunDir) -> String {

@@ -96,8 +96,32 @@ impl CheckpointPilot {
     /// stays free for the server and the renderer.
     pub fn factory(path: &Path, task: &TaskConfig) -> Result<PilotFactory, PlayError> {
         agent::set_torch_threads(1);
-        let file = resolve_checkpoint(path)?;
-        CheckpointPilot::load(&file, task)?;
+        let file = if path.is_dir() {
+            // The newest checkpoint that loads; damaged newer ones are skipped with a warning.
+            resolve_checkpoint(path)?;
+            let dir = CheckpointDir::of_run_or_folder(path)
+                .map_err(pilot_err)?
+                .ok_or_else(|| pilot_err("the checkpoint directory emptied while it was read"))?;
+            dir.load_newest(
+                |file, _| {
+                    CheckpointPilot::load(file, task)
+                        .map(|_| file.to_path_buf())
+                        .map_err(|e| impala::CheckpointError::Mismatch {
+                            path: file.to_owned(),
+                            reason: e.to_string(),
+                        })
+                },
+                |refused| tracing::warn!("skipping checkpoint: {refused}; trying the previous one"),
+            )
+            .map_err(|e| PlayError::Checkpoint {
+                path: path.to_path_buf(),
+                fix: e.to_string(),
+            })?
+        } else {
+            let file = resolve_checkpoint(path)?;
+            CheckpointPilot::load(&file, task)?;
+            file
+        };
         let task = task.clone();
         Ok(Arc::new(move || {
             Ok(Box::new(CheckpointPilot::load(&file, &task)?) as Box<dyn Pilot>)

@@ -66,6 +66,15 @@ pub enum PlayError {
         /// Engine frame of the episode.
         frame: u32,
     },
+    /// A page opened the game socket while the session limit was reached.
+    #[error(
+        "{max} game sessions are already open (the limit; each runs a render loop); close \
+         another tab of this page, or restart the server with a larger --max-sessions"
+    )]
+    TooManySessions {
+        /// The limit.
+        max: usize,
+    },
     /// The server could not listen on the address.
     #[error("cannot listen on {addr}: {source}; pick another one with --port or --host")]
     Bind {

@@ -2,14 +2,21 @@
 //! page. Each socket runs its [`Session`] at 60 engine frames per second — one
 //! [`Session::tick`] per 1/60 s tick, then the view as a binary message and the status
 //! as JSON. A malformed message is answered with an error message; the session goes on.
+//!
+//! Guarding the socket: any web page the user visits can try `ws://127.0.0.1:8080/ws`, so an
+//! upgrade whose `Origin` is not the page's own (or, on a loopback address, whose `Host` is not
+//! a loopback name — DNS rebinding) is refused with 403 before a session exists. Each session
+//! runs a render loop, so at most [`ServerOptions::max_sessions`] run at once; one more is told
+//! why and closed. Client messages are bounded ([`MAX_CLIENT_MESSAGE`]).
 
 use std::net::SocketAddr;
+use std::sync::atomic::{AtomicUsize, Ordering};
 use std::sync::Arc;
 use std::time::{Duration, Instant};
 
 use axum::extract::ws::{Message, WebSocket, WebSocketUpgrade};
 use axum::extract::State;
-use axum::http::header;
+use axum::http::{header, HeaderMap, StatusCode};
 use axum::response::{Html, IntoResponse, Response};
 use axum::routing::get;
 use axum::Router;
@@ -27,8 +34,52 @@ const PLAY_JS: &str = include_str!("../web/play.js");
 /// Engine frames per second of real time (ENV_SPEC §7).
 const FPS: u32 = lab::task::FRAMES_PER_SECOND;
 
-/// The routes: `/` (page), `/play.js`, `/ws` (the game socket).
+/// Limits of one server.
+#[derive(Clone, Debug)]
+pub struct ServerOptions {
+    /// Game sockets (each a 60 frames/s render loop) that may run at once. Default 4.
+    pub max_sessions: usize,
+    /// The listener is on a loopback address: only loopback `Host` names are accepted.
+    pub loopback: bool,
+}
+
+impl Default for ServerOptions {
+    fn default() -> Self {
+        ServerOptions {
+            max_sessions: 4,
+            loopback: true,
+        }
+    }
+}
+
+/// What the socket handler needs: the shared game state, the limits, the open-session count
+/// and the shutdown signal the session loops watch.
+#[derive(Clone)]
+struct ServerState {
+    shared: Arc<Shared>,
+    options: ServerOptions,
+    sessions: Arc<AtomicUsize>,
+    shutdown: tokio::sync::watch::Receiver<bool>,
+}
+
+/// The routes: `/` (page), `/play.js`, `/ws` (the game socket), with default
+/// [`ServerOptions`] and no shutdown signal for the sessions.
 pub fn router(shared: Arc<Shared>) -> Router {
+    let (_, shutdown) = tokio::sync::watch::channel(false);
+    router_with(shared, ServerOptions::default(), shutdown)
+}
+
+fn router_with(
+    shared: Arc<Shared>,
+    options: ServerOptions,
+    shutdown: tokio::sync::watch::Receiver<bool>,
+) -> Router {
+    let state = ServerState {
+        shared,
+        options,
+        sessions: Arc::new(AtomicUsize::new(0)),
+        shutdown,
+    };
     Router::new()
         .route("/", get(|| async { Html(INDEX_HTML) }))
         .route(
@@ -41,7 +92,7 @@ pub fn router(shared: Arc<Shared>) -> Router {
             }),
         )
         .route("/ws", get(socket))
-        .with_state(shared)
+        .with_state(state)
 }
 
 /// Binds `addr` (report the actual address with the returned listener's `local_addr`).
@@ -54,23 +105,49 @@ pub async fn bind(addr: SocketAddr) -> Result<TcpListener, PlayError> {
         })
 }
 
-/// Serves until `shutdown` resolves.
+/// Serves until `shutdown` resolves, with default [`ServerOptions`] (loopback-ness taken from
+/// the listener).
 pub async fn serve(
     listener: TcpListener,
     shared: Arc<Shared>,
     shutdown: impl std::future::Future<Output = ()> + Send + 'static,
 ) -> Result<(), PlayError> {
-    axum::serve(listener, router(shared))
+    let options = ServerOptions {
+        loopback: listener
+            .local_addr()
+            .map_or(true, |a| a.ip().is_loopback()),
+        ..ServerOptions::default()
+    };
+    serve_with(listener, shared, options, shutdown).await
+}
+
+/// Serves until `shutdown` resolves; then every session loop ends (its page is sent a close
+/// frame) and the server returns.
+pub async fn serve_with(
+    listener: TcpListener,
+    shared: Arc<Shared>,
+    options: ServerOptions,
+    shutdown: impl std::future::Future<Output = ()> + Send + 'static,
+) -> Result<(), PlayError> {
+    let (tx, rx) = tokio::sync::watch::channel(false);
+    let shutdown = async move {
+        shutdown.await;
+        let _ = tx.send(true);
+    };
+    axum::serve(listener, router_with(shared, options, rx))
         .with_graceful_shutdown(shutdown)
         .await
         .map_err(PlayError::Serve)
 }
 
-/// Runs the server on its own runtime until Ctrl-C; `ready` gets the bound address
-/// (port 0 picks a free one).
-pub fn run_until_ctrl_c(
+/// Runs the server on its own runtime until `stop` is set (SIGINT/SIGTERM through
+/// [`impala::signal::StopFlag::with_signals_doing`]); `ready` gets the bound address (port 0
+/// picks a free one).
+pub fn run_until_stopped(
     addr: SocketAddr,
     shared: Arc<Shared>,
+    options: ServerOptions,
+    stop: impala::signal::StopFlag,
     ready: impl FnOnce(SocketAddr),
 ) -> Result<(), PlayError> {
     let runtime = tokio::runtime::Builder::new_multi_thread()
@@ -80,20 +157,101 @@ pub fn run_until_ctrl_c(
     runtime.block_on(async {
         let listener = bind(addr).await?;
         ready(listener.local_addr().map_err(PlayError::Serve)?);
-        let shutdown = async {
-            // Without a signal handler the server runs until killed.
-            if tokio::signal::ctrl_c().await.is_err() {
-                std::future::pending::<()>().await;
+        let shutdown = async move {
+            let mut poll = tokio::time::interval(Duration::from_millis(50));
+            while !stop.is_set() {
+                poll.tick().await;
             }
         };
-        serve(listener, shared, shutdown).await
+        serve_with(listener, shared, options, shutdown).await
     })
 }
 
-async fn socket(ws: WebSocketUpgrade, State(shared): State<Arc<Shared>>) -> Response {
+/// Why an upgrade with these `Origin` and `Host` headers is refused, if it is. A request
+/// without `Origin` does not come from a web page (browsers always send it on a WebSocket
+/// handshake) and is allowed; one from a page must name this server itself.
+pub fn origin_refusal(
+    origin: Option<&str>,
+    host: Option<&str>,
+    loopback: bool,
+) -> Option<String> {
+    let origin = origin?;
+    let Some(host) = host else {
+        return Some("the request has an Origin but no Host header".into());
+    };
+    let host = host.trim().to_ascii_lowercase();
+    if loopback {
+        // `localhost:8080`, `127.0.0.1:8080`, `[::1]:8080`: the name before the port.
+        let name = match host.strip_prefix('[') {
+            Some(rest) => rest.split(']').next().unwrap_or(""),
+            None => host.split(':').next().unwrap_or(""),
+        };
+        let is_loopback_name = name == "localhost"
+            || name
+                .parse::<std::net::IpAddr>()
+                .is_ok_and(|ip| ip.is_loopback());
+        if !is_loopback_name {
+            return Some(format!(
+                "Host {host:?} is not a loopback name, and this server listens on a loopback address"
+            ));
+        }
+    }
+    let own = format!("http://{host}");
+    if origin.trim().eq_ignore_ascii_case(&own) {
+        None
+    } else {
+        Some(format!(
+            "Origin {origin:?} is not this page's own ({own}); only the page served here may \
+             open the game socket"
+        ))
+    }
+}
+
+async fn socket(ws: WebSocketUpgrade, State(state): State<ServerState>, headers: HeaderMap) -> Response {
+    let header = |name: header::HeaderName| headers.get(name).and_then(|v| v.to_str().ok());
+    if let Some(reason) = origin_refusal(
+        header(header::ORIGIN),
+        header(header::HOST),
+        state.options.loopback,
+    ) {
+        tracing::warn!("refused a WebSocket upgrade: {reason}");
+        return (StatusCode::FORBIDDEN, format!("refused: {reason}\n")).into_response();
+    }
     ws.max_message_size(MAX_CLIENT_MESSAGE * 4)
-        .on_upgrade(move |socket| run(socket, shared))
+        .max_frame_size(MAX_CLIENT_MESSAGE * 4)
+        .on_upgrade(move |socket| admit(socket, state))
         .into_response()
+}
+
+/// Counts one open session; released on drop, however the session ends.
+struct SessionSlot(Arc<AtomicUsize>);
+
+impl Drop for SessionSlot {
+    fn drop(&mut self) {
+        self.0.fetch_sub(1, Ordering::SeqCst);
+    }
+}
+
+/// Runs the session if a slot is free, else tells the page why not and closes.
+async fn admit(mut socket: WebSocket, state: ServerState) {
+    let max = state.options.max_sessions;
+    let taken = state
+        .sessions
+        .fetch_update(Ordering::SeqCst, Ordering::SeqCst, |n| (n < max).then_some(n + 1));
+    if taken.is_err() {
+        let err = PlayError::TooManySessions { max };
+        tracing::warn!("{err}");
+        send_error(&mut socket, &err).await;
+        let _ = socket
+            .send(Message::Close(Some(axum::extract::ws::CloseFrame {
+                code: 1013, // try again later
+                reason: "too many sessions".into(),
+            })))
+            .await;
+        return;
+    }
+    let _slot = SessionSlot(Arc::clone(&state.sessions));
+    run(socket, state.shared, state.shutdown).await;
 }
 
 /// Frames per second over the last second of ticks that played a frame.
@@ -162,7 +320,11 @@ async fn send_error(socket: &mut WebSocket, err: &PlayError) -> bool {
 }
 
 /// One page's game loop (module header).
-async fn run(mut socket: WebSocket, shared: Arc<Shared>) {
+async fn run(
+    mut socket: WebSocket,
+    shared: Arc<Shared>,
+    mut shutdown: tokio::sync::watch::Receiver<bool>,
+) {
     if !send_json(&mut socket, &shared.hello()).await {
         return;
     }
@@ -182,8 +344,18 @@ async fn run(mut socket: WebSocket, shared: Arc<Shared>) {
     let mut meter = FpsMeter::new();
     let mut fps = 0.0;
     let (mut played, started) = (0u64, Instant::now());
+    // `router` without a server has no shutdown sender: then nothing is watched.
+    let mut watching = true;
     loop {
+        if *shutdown.borrow() {
+            let _ = socket.send(Message::Close(None)).await;
+            break;
+        }
         let alive = tokio::select! {
+            changed = shutdown.changed(), if watching => {
+                watching = changed.is_ok();
+                true
+            }
             _ = ticker.tick() => {
                 if !session.running() {
                     meter.clear();

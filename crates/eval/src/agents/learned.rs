@@ -36,45 +36,82 @@ fn agent_err(e: impl std::fmt::Display) -> EvalError {
     EvalError::Agent(e.to_string())
 }
 
-/// The checkpoint file `path` names: the file itself, or the newest checkpoint of a run
-/// directory (`path/checkpoints/ckpt-*.safetensors`) or of a `checkpoints/` folder.
+/// The newest checkpoint file `path` names: the file itself, or the newest checkpoint of a run
+/// directory (`path/checkpoints/ckpt-*.safetensors`) or of a `checkpoints/` folder. (Loading a
+/// directory with [`CheckpointAgent::load`] also skips damaged files; this only names one.)
 pub fn resolve_checkpoint(path: &Path) -> Result<PathBuf, EvalError> {
     if path.is_file() {
         return Ok(path.to_path_buf());
     }
-    if !path.exists() {
-        return Err(EvalError::Invalid {
-            what: "--checkpoint",
-            value: path.display().to_string(),
-            fix: "no such file or directory; pass a checkpoint file or a run directory".into(),
-        });
-    }
-    for dir in [path.join("checkpoints"), path.to_path_buf()] {
-        let list = CheckpointDir::new(&dir, 1).list().map_err(agent_err)?;
-        if let Some((_, newest)) = list.last() {
-            return Ok(newest.clone());
-        }
-    }
-    Err(EvalError::Invalid {
+    checkpoints_of(path)?
+        .list()
+        .map_err(agent_err)?
+        .pop()
+        .map(|(_, p)| p)
+        .ok_or_else(|| agent_err("the checkpoint directory emptied while it was read"))
+}
+
+/// The checkpoint directory of a `--checkpoint` directory argument, or why there is none.
+fn checkpoints_of(path: &Path) -> Result<CheckpointDir, EvalError> {
+    let invalid = |fix: &str| EvalError::Invalid {
         what: "--checkpoint",
         value: path.display().to_string(),
-        fix: "this directory holds no ckpt-*.safetensors (in it or in its checkpoints/); \
-              has the run written its first checkpoint yet?"
-            .into(),
-    })
+        fix: fix.into(),
+    };
+    if !path.exists() {
+        return Err(invalid(
+            "no such file or directory; pass a checkpoint file or a run directory",
+        ));
+    }
+    CheckpointDir::of_run_or_folder(path)
+        .map_err(agent_err)?
+        .ok_or_else(|| {
+            invalid(
+                "this directory holds no ckpt-*.safetensors (in it or in its checkpoints/); \
+                 has the run written its first checkpoint yet?",
+            )
+        })
 }
 
 impl CheckpointAgent {
-    /// Restores the network of the checkpoint at `path` (file or run directory) on `device`,
-    /// built for `task`'s observation and local-map sizes.
+    /// Restores the network of the checkpoint at `path` on `device`, built for `task`'s
+    /// observation and local-map sizes. `path` is a checkpoint file, or a run directory /
+    /// checkpoints folder: then the newest checkpoint that loads is used, and each damaged or
+    /// unusable newer one is skipped with a warning naming it.
     pub fn load(
         path: &Path,
         task: &TaskConfig,
         device: Device,
         greedy: bool,
     ) -> Result<CheckpointAgent, EvalError> {
-        let path = resolve_checkpoint(path)?;
-        let ckpt = CheckpointDir::load(&path).map_err(agent_err)?;
+        if path.is_file() {
+            let ckpt = CheckpointDir::load(path).map_err(agent_err)?;
+            return Self::restore(path, ckpt, task, device, greedy);
+        }
+        let dir = checkpoints_of(path)?;
+        dir.load_newest(
+            |file, ckpt| {
+                Self::restore(file, ckpt, task, device, greedy).map_err(|e| {
+                    impala::CheckpointError::Mismatch {
+                        path: file.to_owned(),
+                        reason: e.to_string(),
+                    }
+                })
+            },
+            |refused| tracing::warn!("skipping checkpoint: {refused}; trying the previous one"),
+        )
+        .map_err(agent_err)
+    }
+
+    /// Builds the network of the verified checkpoint `ckpt` read from `path`.
+    fn restore(
+        path: &Path,
+        ckpt: impala::checkpoint::Checkpoint,
+        task: &TaskConfig,
+        device: Device,
+        greedy: bool,
+    ) -> Result<CheckpointAgent, EvalError> {
+        let path = path.to_path_buf();
         let config = ExperimentConfig::from_toml(&ckpt.meta.config).map_err(|e| {
             agent_err(format!(
                 "{}: the run configuration inside does not parse: {e}",

@@ -16,6 +16,9 @@ pub enum BenchCommand {
     Lab(LabBenchArgs),
     /// End-to-end training frames per second (actors, inference, learner) over a fixed wall time.
     Train(Box<super::train::BenchTrainArgs>),
+    /// kill -9 soak: SIGKILL a tiny training run at random moments N times, resume each time,
+    /// and check nothing beyond one checkpoint interval is lost (docs/RELIABILITY.md).
+    Soak(super::soak::Args),
 }
 
 /// Flags of `bench lab`.
@@ -46,6 +49,7 @@ pub fn run(command: BenchCommand) -> anyhow::Result<()> {
     match command {
         BenchCommand::Lab(args) => bench_lab(args),
         BenchCommand::Train(args) => super::train::bench(*args),
+        BenchCommand::Soak(args) => super::soak::run(args),
     }
 }
 

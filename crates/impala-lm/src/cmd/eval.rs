@@ -6,7 +6,7 @@ use std::path::PathBuf;
 
 use anyhow::{bail, Context};
 use eval::{
-    evaluate, format_table, write_eval_file, Agent, CheckpointAgent, EvalConfig, FrontierAgent,
+    evaluate_until, format_table, write_eval_file, Agent, CheckpointAgent, EvalConfig, FrontierAgent,
     FrontierConfig, RandomAgent,
 };
 
@@ -118,14 +118,22 @@ pub fn run(args: Args) -> anyhow::Result<()> {
             cfg.seed
         ))
     });
-    let file = evaluate(&cfg, agent.as_mut(), |run, episode, result| {
+    let stop = impala::signal::StopFlag::with_signals_doing("finishing the current episode")
+        .context("installing the SIGINT/SIGTERM handler")?;
+    let file = match evaluate_until(&cfg, agent.as_mut(), &stop, |run, episode, result| {
         tracing::info!(
             "run {run} episode {episode}: return {}, levels {}, seen {:.0}%",
             result.ret,
             result.levels,
             100.0 * result.coverage_seen
         );
-    })?;
+    }) {
+        Err(e @ eval::EvalError::Interrupted { .. }) => {
+            eprintln!("impala-lm: {e}");
+            return Err(super::Interrupted.into());
+        }
+        other => other?,
+    };
     write_eval_file(&out, &file)?;
     print!("{}", format_table(&file));
     eprintln!("wrote {}", out.display());

@@ -18,9 +18,14 @@ pub struct Args {
     /// Port to listen on; 0 picks a free one (the URL is printed).
     #[arg(long, default_value_t = 8080)]
     port: u16,
-    /// Address to listen on; keep 127.0.0.1 unless other machines must reach the page.
+    /// Address to listen on; keep 127.0.0.1 unless other machines must reach the page (anyone
+    /// who can reach it can play and append to the results file).
     #[arg(long, default_value = "127.0.0.1")]
     host: IpAddr,
+    /// Game sessions (browser tabs, each a 60 frames/s render loop) that may run at once;
+    /// one more is refused with a message.
+    #[arg(long, default_value_t = 4)]
+    max_sessions: usize,
     /// Base seed: the server's k-th episode is the world of seed S + k. Default: from the clock (printed).
     #[arg(long)]
     seed: Option<u64>,
@@ -72,8 +77,30 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         }
         None => None,
     };
+    if !(1..=64).contains(&args.max_sessions) {
+        bail!("--max-sessions {}: allowed 1 ..= 64", args.max_sessions);
+    }
     let shared = Shared::new(config, pilots).context("fix --task or --view")?;
-    play::server::run_until_ctrl_c(SocketAddr::new(args.host, args.port), shared, |addr| {
+    let loopback = args.host.is_loopback();
+    if !loopback {
+        let line = format!(
+            "WARNING: --host {} makes the play server reachable from other machines: anyone who \
+             can reach port {} can play and append episodes to {}. There is no authentication. \
+             Use the default --host 127.0.0.1 unless that is what you want.",
+            args.host,
+            args.port,
+            results.display()
+        );
+        tracing::warn!("{line}");
+        eprintln!("impala-lm play: {line}");
+    }
+    let options = play::server::ServerOptions {
+        max_sessions: args.max_sessions,
+        loopback,
+    };
+    let stop = impala::signal::StopFlag::with_signals_doing("closing the pages' sessions")
+        .context("installing the SIGINT/SIGTERM handler")?;
+    play::server::run_until_stopped(SocketAddr::new(args.host, args.port), shared, options, stop, |addr| {
         // The first stdout line is the URL (tests read it when --port 0).
         println!(
             "impala-lm play: open http://{addr}/ (task {name}, seed {seed}, results {})",

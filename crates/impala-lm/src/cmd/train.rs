@@ -114,6 +114,10 @@ pub struct TrainArgs {
     /// No progress bar.
     #[arg(long)]
     pub no_progress: bool,
+    /// Fault injection for the reliability tests: after N good updates every batch gets NaN
+    /// rewards, so each update's loss is non-finite (see docs/RELIABILITY.md).
+    #[arg(long, hide = true, value_name = "N")]
+    pub fault_nan_after: Option<u64>,
 }
 
 /// Builds the experiment config of `train`.
@@ -165,6 +169,7 @@ pub fn run(args: TrainArgs) -> anyhow::Result<()> {
     opts.resume = args.resume;
     opts.progress = !args.no_progress;
     opts.stop = stop;
+    opts.poison_after = args.fault_nan_after;
     let outcome = train(opts).with_context(|| format!("training into {}", out.display()))?;
     let s = &outcome.summary;
     let ret = s
