@@ -224,6 +224,23 @@ mod tests {
     }
 
     #[test]
+    fn a_failed_atomic_write_leaves_the_old_file_and_no_temp_file() {
+        let dir = tempfile::tempdir().unwrap();
+        // Renaming onto a non-empty directory fails after the temp file was written.
+        let target = dir.path().join("summary.json");
+        std::fs::create_dir(&target).unwrap();
+        std::fs::write(target.join("keep"), b"old").unwrap();
+        let err = atomic_write(&target, b"new").unwrap_err();
+        assert!(err.kind() != std::io::ErrorKind::NotFound, "{err}");
+        let names: Vec<_> = std::fs::read_dir(dir.path())
+            .unwrap()
+            .map(|e| e.unwrap().file_name())
+            .collect();
+        assert_eq!(names, vec![std::ffi::OsString::from("summary.json")]);
+        assert_eq!(std::fs::read(target.join("keep")).unwrap(), b"old");
+    }
+
+    #[test]
     fn episode_lines_use_the_contract_names() {
         let dir = tempfile::tempdir().unwrap();
         let p = dir.path().join("e.jsonl");

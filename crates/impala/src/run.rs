@@ -315,6 +315,11 @@ pub fn train(opts: TrainOptions) -> Result<TrainOutcome, TrainError> {
             "--resume: no checkpoint in {} yet, starting fresh",
             ckdir_display(&run)
         );
+        // A run killed before its first checkpoint left metrics of lost work: drop them, or
+        // the fresh start would repeat their steps.
+        truncate_jsonl_after(&run.learner(), 0).map_err(|e| TrainError::io(run.learner(), e))?;
+        truncate_jsonl_after(&run.episodes(), 0)
+            .map_err(|e| TrainError::io(run.episodes(), e))?;
     } else if let Some(init) = &opts.init_from {
         learner.load(init).map_err(agent_error)?;
         tracing::info!("starting from the network of {}", init.display());
@@ -567,7 +572,8 @@ pub fn train(opts: TrainOptions) -> Result<TrainOutcome, TrainError> {
                 break false;
             }
         }
-        if opts.checkpoints && last_checkpoint.elapsed() >= checkpoint_every {
+        // Only after a good update: the newest checkpoint is never one taken mid-divergence.
+        if opts.checkpoints && bad_streak == 0 && last_checkpoint.elapsed() >= checkpoint_every {
             let meta = meta_now(
                 frames,
                 steps,

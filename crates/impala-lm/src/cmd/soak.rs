@@ -81,6 +81,9 @@ const RUN: &[&str] = &[
 #[derive(serde::Serialize, Debug, Default)]
 struct KillRecord {
     kill: u32,
+    /// What the kill aimed at.
+    aim: Aim,
+    /// The random delay drawn (the kill came then, or earlier when its aim was seen).
     delay_ms: u64,
     /// Largest learner frame count in the metrics at the kill.
     frames_logged: u64,
@@ -98,6 +101,19 @@ struct KillRecord {
     survived: bool,
     /// Why not.
     problem: Option<String>,
+}
+
+/// When a kill is delivered.
+#[derive(serde::Serialize, Debug, Default, Clone, Copy, PartialEq, Eq)]
+#[serde(rename_all = "snake_case")]
+enum Aim {
+    /// After a random delay.
+    #[default]
+    Random,
+    /// As soon as a checkpoint temp file exists (or after the random delay).
+    CheckpointWrite,
+    /// As soon as `learner.jsonl` grows (or after the random delay).
+    MetricsAppend,
 }
 
 /// The summary printed at the end (also the last line of `soak.jsonl`).
@@ -245,6 +261,9 @@ fn resumed_at(log: &Path, offset: u64, damaged: Option<&str>) -> anyhow::Result<
                 warned = true;
             }
         }
+        if line.contains("no checkpoint in") && line.contains("starting fresh") {
+            frames = Some(0);
+        }
         // "resuming from PATH at F frames, step S" (PATH may contain anything).
         if let Some(rest) = line.split_once("resuming from ").map(|(_, r)| r) {
             frames = rest
@@ -381,14 +400,39 @@ pub fn run(args: Args) -> anyhow::Result<()> {
             );
             break;
         }
-        // Kill at a random moment among updates, checkpoint writes and appends.
+        // Kill: one in three as soon as a checkpoint temp file is seen (inside a checkpoint
+        // write), one in three right as a metrics line lands (inside the append and the
+        // checkpoint write that follows it), the rest at a random moment.
         let delay_ms = rng.gen_range(0..=args.max_delay_ms);
-        std::thread::sleep(Duration::from_millis(delay_ms));
+        let deadline = Instant::now() + Duration::from_millis(delay_ms);
+        let aim = match kill % 3 {
+            1 => Aim::CheckpointWrite,
+            2 => Aim::MetricsAppend,
+            _ => Aim::Random,
+        };
+        let learner_len = || std::fs::metadata(run.learner()).map_or(0, |m| m.len());
+        let len0 = learner_len();
+        while Instant::now() < deadline {
+            let hit = match aim {
+                Aim::CheckpointWrite => has_temp_files(&run.checkpoints()),
+                Aim::MetricsAppend => learner_len() != len0,
+                Aim::Random => false,
+            };
+            if hit {
+                break;
+            }
+            if aim == Aim::Random {
+                std::thread::sleep(deadline.saturating_duration_since(Instant::now()));
+            } else {
+                std::thread::yield_now();
+            }
+        }
         child.kill().context("SIGKILL")?;
         child.wait()?;
         summary.kills_tried += 1;
         let mut rec = KillRecord {
             kill,
+            aim,
             delay_ms,
             ..KillRecord::default()
         };
