@@ -52,10 +52,12 @@ fn copies_are_ignored_and_a_deliberate_second_signal_exits_at_once() {
             line.clear();
             assert!(out.read_line(&mut line).unwrap() > 0, "the child ended early");
         }
-        // Three copies at once (the process, its group, a process manager).
-        for _ in 0..3 {
-            kill(sig, child.id());
-        }
+        // Three copies (the process, its group, a process manager): back to back, then spaced
+        // so that each is surely delivered on its own, all well inside the grace window.
+        kill(sig, child.id());
+        kill(sig, child.id());
+        std::thread::sleep(GRACE / 10);
+        kill(sig, child.id());
         while !line.contains("stop requested") {
             line.clear();
             assert!(out.read_line(&mut line).unwrap() > 0, "the child ended early");
