@@ -2,16 +2,46 @@
 # One-time set-up on a fresh machine: a project-local Python venv with PyTorch 2.11.0
 # (its libtorch is what `tch` links against, LIBTORCH_USE_PYTORCH=1) and labmaze 1.0.6
 # (only used to regenerate the golden mazes). Safe to run again: it only installs what is missing.
+#
+# The Python is `python3` on PATH, or PYTHON=/path/to/python3.12 tools/setup.sh. PyTorch 2.11
+# has wheels for CPython 3.10 ..= 3.14; the binaries find libtorch through rpaths naming
+# .venv/lib/python3.X (.cargo/config.toml), one per version in SUPPORTED_PYTHONS, so any other
+# Python is refused here rather than failing later when a binary cannot load libtorch_cpu.so.
 set -euo pipefail
 cd "$(dirname "$0")/.."
+SUPPORTED_PYTHONS="3.10 3.11 3.12 3.13 3.14"
+PYTHON="${PYTHON:-python3}"
+supported() { case " $SUPPORTED_PYTHONS " in *" $1 "*) return 0;; esac; return 1; }
+refuse() {
+  echo "tools/setup.sh: $1" >&2
+  echo "  PyTorch 2.11 supports CPython $SUPPORTED_PYTHONS. Install one (e.g. apt install python3.12-venv," >&2
+  echo "  or pyenv install 3.12) and run: PYTHON=python3.12 tools/setup.sh" >&2
+  exit 1
+}
 if [ ! -x .venv/bin/python ]; then
-  python3 -m venv .venv
+  command -v "$PYTHON" >/dev/null || refuse "no $PYTHON on PATH"
+  version=$("$PYTHON" -c 'import sys; print("%d.%d" % sys.version_info[:2])')
+  supported "$version" || refuse "$PYTHON is Python $version"
+  "$PYTHON" -m venv .venv
 fi
+version=$(.venv/bin/python -c 'import sys; print("%d.%d" % sys.version_info[:2])')
+supported "$version" || refuse ".venv is Python $version (remove .venv to make a new one)"
+grep -q "\.venv/lib/python$version/site-packages/torch/lib" .cargo/config.toml \
+  || refuse ".cargo/config.toml has no rpath for .venv/lib/python$version; add one like the others"
 if ! .venv/bin/python -c 'import torch, sys; sys.exit(torch.__version__.split("+")[0] != "2.11.0")' 2>/dev/null; then
   .venv/bin/pip install --quiet --disable-pip-version-check torch==2.11.0
 fi
+# Set-up and build agree: the library folder the binaries' rpath names must hold libtorch.
+torch_lib=".venv/lib/python$version/site-packages/torch/lib"
+[ -e "$torch_lib/libtorch_cpu.so" ] \
+  || refuse "PyTorch installed, but $torch_lib/libtorch_cpu.so is missing"
+# labmaze only regenerates the golden mazes (tools/labmaze_golden.py); its 1.0.6 wheels stop at
+# Python 3.11, so on a newer Python it is skipped with a note instead of failing the set-up.
 if ! .venv/bin/python -c 'import labmaze' 2>/dev/null; then
-  .venv/bin/pip install --quiet --disable-pip-version-check labmaze==1.0.6
+  if ! .venv/bin/pip install --quiet --disable-pip-version-check --only-binary=:all: labmaze==1.0.6; then
+    echo "tools/setup.sh: note: labmaze 1.0.6 has no wheel for Python $version; skipped (only" >&2
+    echo "  tools/labmaze_golden.py needs it, with a Python 3.11 venv). Everything else works." >&2
+  fi
 fi
 # The play page's browser test (crates/play/browser-test): Debian's chromium, driven by
 # playwright-core from npm (it never downloads a browser of its own).
