@@ -36,11 +36,11 @@ torch_lib=".venv/lib/python$version/site-packages/torch/lib"
 [ -e "$torch_lib/libtorch_cpu.so" ] \
   || refuse "PyTorch installed, but $torch_lib/libtorch_cpu.so is missing"
 # labmaze only regenerates the golden mazes (tools/labmaze_golden.py); its 1.0.6 wheels stop at
-# Python 3.11, so on a newer Python it is skipped with a note instead of failing the set-up.
+# Python 3.12 (none for 3.13, 3.14), so there it is skipped with a note instead of failing.
 if ! .venv/bin/python -c 'import labmaze' 2>/dev/null; then
   if ! .venv/bin/pip install --quiet --disable-pip-version-check --only-binary=:all: labmaze==1.0.6; then
     echo "tools/setup.sh: note: labmaze 1.0.6 has no wheel for Python $version; skipped (only" >&2
-    echo "  tools/labmaze_golden.py needs it, with a Python 3.11 venv). Everything else works." >&2
+    echo "  tools/labmaze_golden.py needs it, with a Python 3.10-3.12 venv). Everything else works." >&2
   fi
 fi
 # The play page's browser test (crates/play/browser-test): Debian's chromium, driven by

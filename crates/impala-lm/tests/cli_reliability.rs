@@ -554,3 +554,63 @@ fn play_stops_cleanly_on_sigint_with_a_page_open_and_ignores_the_group_copy() {
     };
     assert_eq!(status.code(), Some(0));
 }
+
+/// Sends one masked client text frame (mask key 0, so the payload goes as is).
+fn send_text(tcp: &mut TcpStream, payload: &[u8]) {
+    let mut frame = vec![0x81u8];
+    match payload.len() {
+        n if n < 126 => frame.push(0x80 | n as u8),
+        n if n <= 0xffff => {
+            frame.push(0x80 | 126);
+            frame.extend_from_slice(&(n as u16).to_be_bytes());
+        }
+        n => {
+            frame.push(0x80 | 127);
+            frame.extend_from_slice(&(n as u64).to_be_bytes());
+        }
+    }
+    frame.extend_from_slice(&[0, 0, 0, 0]);
+    frame.extend_from_slice(payload);
+    let _ = tcp.write_all(&frame);
+}
+
+#[test]
+fn oversized_messages_are_answered_or_cut_off_and_the_server_goes_on() {
+    let dir = tempfile::tempdir().unwrap();
+    let (_server, addr, _err) = play_server(dir.path(), &[]);
+    let own = format!("http://{addr}");
+    let (mut ws, _) = handshake(&addr, &addr, Some(&own));
+    assert!(next_text(&mut ws).contains("\"hello\""));
+    // Over the 1 KiB message limit but inside the frame limit: an error naming the limit.
+    let pad = "x".repeat(2000);
+    send_text(&mut ws, format!(r#"{{"type":"start","pad":"{pad}"}}"#).as_bytes());
+    let deadline = Instant::now() + Duration::from_secs(60);
+    loop {
+        let t = next_text(&mut ws);
+        if t.contains("\"error\"") {
+            assert!(t.contains("longer than the 1024 allowed"), "{t}");
+            break;
+        }
+        assert!(Instant::now() < deadline);
+    }
+    // A 1 MiB frame: the connection is closed, nothing is read into memory past the limit.
+    send_text(&mut ws, &vec![b'x'; 1 << 20]);
+    let mut buf = [0u8; 4096];
+    let closed = loop {
+        match ws.read(&mut buf) {
+            Ok(0) => break true, // the server closed the connection
+            Err(e) if e.kind() == std::io::ErrorKind::ConnectionReset => break true,
+            Err(e) if e.kind() == std::io::ErrorKind::BrokenPipe => break true,
+            Err(_) => break false, // the read timed out: still open
+            Ok(_) => {}            // frames sent before the close
+        }
+        if Instant::now() > deadline {
+            break false;
+        }
+    };
+    assert!(closed, "the connection stayed open");
+    // The server itself goes on.
+    let (mut again, head) = handshake(&addr, &addr, Some(&own));
+    assert!(head.starts_with("HTTP/1.1 101"), "{head}");
+    assert!(next_text(&mut again).contains("\"hello\""));
+}
