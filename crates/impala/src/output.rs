@@ -9,7 +9,8 @@ use std::path::{Path, PathBuf};
 use serde::{Deserialize, Serialize};
 
 /// Writes `bytes` to `path` atomically: a temp file in the same directory, fsync, rename, then
-/// fsync of the directory, so a reader sees the old or the new file, never a torn one.
+/// fsync of the directory, so a reader sees the old or the new file, never a torn one. On failure
+/// the temp file is removed and the previous file under `path` is untouched.
 pub fn atomic_write(path: &Path, bytes: &[u8]) -> std::io::Result<()> {
     let dir = path
         .parent()
@@ -23,12 +24,18 @@ pub fn atomic_write(path: &Path, bytes: &[u8]) -> std::io::Result<()> {
         name.to_string_lossy(),
         std::process::id()
     ));
-    {
+    let written = (|| {
         let mut f = File::create(&tmp)?;
         f.write_all(bytes)?;
         f.sync_all()?;
+        std::fs::rename(&tmp, path)
+    })();
+    if let Err(e) = written {
+        // Full disk, size limit, read-only directory: nothing half-written stays behind, and the
+        // file under the final name is the previous one.
+        let _ = std::fs::remove_file(&tmp);
+        return Err(e);
     }
-    std::fs::rename(&tmp, path)?;
     if let Ok(d) = File::open(dir) {
         // Persist the rename; not every file system supports fsync on a directory.
         let _ = d.sync_all();
@@ -214,6 +221,23 @@ mod tests {
             .map(|e| e.unwrap().file_name())
             .collect();
         assert_eq!(names.len(), 1, "{names:?}");
+    }
+
+    #[test]
+    fn a_failed_atomic_write_leaves_the_old_file_and_no_temp_file() {
+        let dir = tempfile::tempdir().unwrap();
+        // Renaming onto a non-empty directory fails after the temp file was written.
+        let target = dir.path().join("summary.json");
+        std::fs::create_dir(&target).unwrap();
+        std::fs::write(target.join("keep"), b"old").unwrap();
+        let err = atomic_write(&target, b"new").unwrap_err();
+        assert!(err.kind() != std::io::ErrorKind::NotFound, "{err}");
+        let names: Vec<_> = std::fs::read_dir(dir.path())
+            .unwrap()
+            .map(|e| e.unwrap().file_name())
+            .collect();
+        assert_eq!(names, vec![std::ffi::OsString::from("summary.json")]);
+        assert_eq!(std::fs::read(target.join("keep")).unwrap(), b"old");
     }
 
     #[test]
