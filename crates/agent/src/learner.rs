@@ -493,7 +493,8 @@ impl Learner {
 
         // Each auxiliary mean enters the total times the configured scale (AuxScale).
         let scale = cfg.aux_scale.factor(t * b);
-        let scaled: Vec<(AuxTerm, Tensor)> = aux.iter().map(|(term, l)| (*term, l * scale)).collect();
+        let scaled: Vec<(AuxTerm, Tensor)> =
+            aux.iter().map(|(term, l)| (*term, l * scale)).collect();
         let total = match &cfg.weighting {
             Weighting::Learned => {
                 let pairs: Vec<(&Tensor, &Tensor)> = scaled
@@ -544,8 +545,16 @@ impl Learner {
         let base = self.alpha.as_ref().map_or(1.0, |a| (-val(a)).exp());
         let mut out = vec![
             ("policy".to_string(), &terms.policy, cfg.policy_cost * base),
-            ("baseline".to_string(), &terms.baseline, cfg.baseline_cost * base),
-            ("entropy".to_string(), &terms.entropy, cfg.entropy_cost * base),
+            (
+                "baseline".to_string(),
+                &terms.baseline,
+                cfg.baseline_cost * base,
+            ),
+            (
+                "entropy".to_string(),
+                &terms.entropy,
+                cfg.entropy_cost * base,
+            ),
         ];
         for (term, l) in &terms.aux {
             let w = match &cfg.weighting {

@@ -849,7 +849,10 @@ fn alpha_gradient_is_positive_for_a_negative_base_loss() {
         let alpha = Tensor::from_slice(&[a]).squeeze().set_requires_grad(true);
         losses::learned_weighting(&base, &alpha, &[]).backward();
         let g = value(&alpha.grad());
-        assert!((g - (1.0 + 3.0 * (-a).exp())).abs() < 1e-9 && g > 0.0, "α = {a}: {g}");
+        assert!(
+            (g - (1.0 + 3.0 * (-a).exp())).abs() < 1e-9 && g > 0.0,
+            "α = {a}: {g}"
+        );
     }
 }
 
@@ -880,7 +883,10 @@ fn thesis_aux_scale_keeps_the_per_sample_weight_at_any_batch_shape() {
     assert!((per_sample(AuxScale::Thesis, 20, 8) - thesis).abs() < 1e-15);
     assert_eq!(AuxScale::Thesis.factor(1600), AuxScale::Mean.factor(1600));
     // As written (means), the balance moves with the batch: 10× more aux weight at 8 × 20.
-    assert!((per_sample(AuxScale::Mean, 20, 8) / per_sample(AuxScale::Mean, 100, 16) - 10.0).abs() < 1e-9);
+    assert!(
+        (per_sample(AuxScale::Mean, 20, 8) / per_sample(AuxScale::Mean, 100, 16) - 10.0).abs()
+            < 1e-9
+    );
     assert_eq!(per_sample(AuxScale::Sum, 20, 8), 1.0);
 }
 
@@ -910,12 +916,28 @@ fn diagnosed_update_reports_each_terms_encoder_gradient() {
     let plain = learner.update(&b, 0.0).unwrap();
     assert!(plain.encoder_grad_norms.is_empty());
     let r = learner.update_diagnosed(&b, 0.0, true).unwrap();
-    let names: Vec<&str> = r.encoder_grad_norms.iter().map(|(n, _)| n.as_str()).collect();
+    let names: Vec<&str> = r
+        .encoder_grad_norms
+        .iter()
+        .map(|(n, _)| n.as_str())
+        .collect();
     assert_eq!(
         names,
-        ["policy", "baseline", "entropy", "position", "yaw", "consistency", "map", "reward"]
+        [
+            "policy",
+            "baseline",
+            "entropy",
+            "position",
+            "yaw",
+            "consistency",
+            "map",
+            "reward"
+        ]
     );
-    assert!(r.encoder_grad_norms.iter().all(|(_, g)| g.is_finite() && *g > 0.0));
+    assert!(r
+        .encoder_grad_norms
+        .iter()
+        .all(|(_, g)| g.is_finite() && *g > 0.0));
     // The diagnosis does not change the update: same loss at lr 0 twice.
     assert!((r.total_loss - plain.total_loss).abs() < 1e-9);
     assert!(r.explained_variance.is_finite() && r.mean_abs_advantage > 0.0);

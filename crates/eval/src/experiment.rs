@@ -172,7 +172,13 @@ fn configurations(name: ExperimentName) -> Vec<Configuration> {
         // §5-4: learned weights throughout; IMPALA optimises eq. 4-5 (no weights at all).
         ExperimentName::Ablation => vec![
             config("IMPALA", "impala", Impala, &[], Learned),
-            config("IMPALA-LM +pose+map", "impala-lm-pose-map", ImpalaLm, PM, Learned),
+            config(
+                "IMPALA-LM +pose+map",
+                "impala-lm-pose-map",
+                ImpalaLm,
+                PM,
+                Learned,
+            ),
             config(
                 "IMPALA-LM +pose+map+reward",
                 "impala-lm-pose-map-reward",
@@ -584,7 +590,10 @@ mod tests {
         );
         for r in &p.runs {
             let h = &r.config.hyper;
-            assert_eq!((h.policy_cost, h.baseline_cost, h.entropy_cost), (0.0, 0.0, 0.0));
+            assert_eq!(
+                (h.policy_cost, h.baseline_cost, h.entropy_cost),
+                (0.0, 0.0, 0.0)
+            );
             assert_eq!(r.config.aux, vec![Aux::Pose, Aux::Map, Aux::Reward]);
             assert_eq!(r.config.weights, Weights::Fixed);
         }

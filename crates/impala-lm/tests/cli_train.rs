@@ -204,7 +204,10 @@ fn environ(pid: u32) -> String {
 #[test]
 fn openmp_waits_passively_unless_the_user_chose_a_policy() {
     let dir = tempfile::tempdir().unwrap();
-    for (preset, want) in [(None, "OMP_WAIT_POLICY=PASSIVE"), (Some("ACTIVE"), "OMP_WAIT_POLICY=ACTIVE")] {
+    for (preset, want) in [
+        (None, "OMP_WAIT_POLICY=PASSIVE"),
+        (Some("ACTIVE"), "OMP_WAIT_POLICY=ACTIVE"),
+    ] {
         let out = dir.path().join(format!("run-{}", preset.unwrap_or("none")));
         let mut cmd = bin();
         cmd.args(["train", "--frames", "2e5", "--out"])

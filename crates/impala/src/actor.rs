@@ -277,7 +277,9 @@ fn run_once(
         if assemblers[0].completes_next() {
             state_to_rows(&state, &mut state_rows);
             let spread = episode_spread(&elapsed, episode_frames);
-            shared.episode_spread.store(spread.to_bits(), Ordering::Relaxed);
+            shared
+                .episode_spread
+                .store(spread.to_bits(), Ordering::Relaxed);
         }
         for j in 0..n {
             elapsed[j] += repeat;
@@ -356,7 +358,11 @@ mod tests {
     fn stagger_offsets_are_seeded_and_spread() {
         let a = stagger_offsets(7, 20, 5400);
         assert_eq!(a, stagger_offsets(7, 20, 5400), "same seed, same offsets");
-        assert_ne!(a, stagger_offsets(8, 20, 5400), "another seed, other offsets");
+        assert_ne!(
+            a,
+            stagger_offsets(8, 20, 5400),
+            "another seed, other offsets"
+        );
         assert!(a.iter().all(|&f| f < 5400));
         let elapsed: Vec<u64> = a.iter().map(|&f| u64::from(f)).collect();
         assert!(episode_spread(&elapsed, 5400) > 0.5, "{a:?}");

@@ -433,7 +433,12 @@ impl ExperimentConfig {
             true,
             10_000.0,
         )?;
-        range_u("hyper.diagnostics_every", h.diagnostics_every, 0, 1_000_000_000)?;
+        range_u(
+            "hyper.diagnostics_every",
+            h.diagnostics_every,
+            0,
+            1_000_000_000,
+        )?;
         if !(0.0..1.0).contains(&h.rmsprop_decay) {
             return Err(invalid("hyper.rmsprop_decay", h.rmsprop_decay));
         }

@@ -178,7 +178,7 @@ mod tests {
         m.add(&b);
         assert!((m.yaw().unwrap() - 2f64.ln()).abs() < 1e-12);
         assert!((m.position().unwrap() - 1.0).abs() < 1e-12); // x/100 ∈ {1, 3}: variance 1
-        // pixel 0: 1,1,0,0 → 0.25; pixel 1: 0,1,1,0 → 0.25
+                                                              // pixel 0: 1,1,0,0 → 0.25; pixel 1: 0,1,1,0 → 0.25
         assert!((m.map().unwrap() - 0.5).abs() < 1e-12);
         // rewards of transitions 1..4: one of four positive
         let h = -(0.25f64 * 0.25f64.ln() + 0.75 * 0.75f64.ln());

@@ -117,5 +117,8 @@ fn a_heading_painted_on_every_frame_is_learned_through_the_whole_pipeline() {
     }
     let first = first.unwrap();
     assert!(first > 2.0, "starts near ln 12 = 2.48: {first}");
-    assert!(last < 0.5, "yaw cross-entropy after training: {last} (from {first})");
+    assert!(
+        last < 0.5,
+        "yaw cross-entropy after training: {last} (from {first})"
+    );
 }

@@ -61,7 +61,13 @@ pub fn smoothed(records: &[LearnerRecord], key: &str, window: usize) -> Vec<(f64
         .collect()
 }
 
-fn series(records: &[LearnerRecord], key: &str, label: &str, colour: usize, window: usize) -> Option<Series> {
+fn series(
+    records: &[LearnerRecord],
+    key: &str,
+    label: &str,
+    colour: usize,
+    window: usize,
+) -> Option<Series> {
     let points = smoothed(records, key, window);
     (!points.is_empty()).then(|| Series {
         label: label.into(),
@@ -97,15 +103,51 @@ pub(crate) fn panels(records: &[LearnerRecord]) -> Vec<Panel> {
         .filter_map(|(i, t)| series(records, &format!("grad_encoder/{t}"), t, i, grad_window))
         .collect();
     let mut weights: Vec<Series> = Vec::new();
-    weights.extend(series(records, "weights/impala", "e^-α (IMPALA)", 0, window));
+    weights.extend(series(
+        records,
+        "weights/impala",
+        "e^-α (IMPALA)",
+        0,
+        window,
+    ));
     for (i, term) in AUX.iter().chain(["consistency"].iter()).enumerate() {
-        weights.extend(series(records, &format!("weights/{term}"), term, i + 1, window));
+        weights.extend(series(
+            records,
+            &format!("weights/{term}"),
+            term,
+            i + 1,
+            window,
+        ));
     }
     let mut policy = Vec::new();
-    policy.extend(series(records, "losses/mean_entropy", "policy entropy", 0, window));
-    policy.extend(series(records, "losses/explained_variance", "explained variance", 1, window));
-    policy.extend(series(records, "charts/episode_spread", "episode spread", 2, window));
-    policy.extend(series(records, "losses/mean_abs_advantage", "mean |advantage|", 3, window));
+    policy.extend(series(
+        records,
+        "losses/mean_entropy",
+        "policy entropy",
+        0,
+        window,
+    ));
+    policy.extend(series(
+        records,
+        "losses/explained_variance",
+        "explained variance",
+        1,
+        window,
+    ));
+    policy.extend(series(
+        records,
+        "charts/episode_spread",
+        "episode spread",
+        2,
+        window,
+    ));
+    policy.extend(series(
+        records,
+        "losses/mean_abs_advantage",
+        "mean |advantage|",
+        3,
+        window,
+    ));
     vec![
         Panel {
             title: "auxiliary losses (solid) against their marginals (dashed)".into(),
@@ -170,7 +212,10 @@ mod tests {
             })
             .collect();
         // values 0, 2, 4 at frames 0, 200, 400; windows of 2 → (100, 1), (400, 4)
-        assert_eq!(smoothed(&rs, "losses/yaw", 2), vec![(100.0, 1.0), (400.0, 4.0)]);
+        assert_eq!(
+            smoothed(&rs, "losses/yaw", 2),
+            vec![(100.0, 1.0), (400.0, 4.0)]
+        );
     }
 
     #[test]

@@ -69,27 +69,27 @@ where
     });
     let (lo, hi) = if lo.is_finite() { (lo, hi) } else { (0.1, 1.0) };
     let x_fmt = |x: &f64| frames_text(*x);
+    // The two branches differ in the y coordinate type only.
     if panel.log_y {
         let (lo, hi) = (lo * 0.8, hi * 1.25);
-        let mut chart =
-            builder(area, &panel.title).build_cartesian_2d(0.0..x_max, (lo..hi.max(lo * 10.0)).log_scale())?;
+        let mut chart = builder(area, &panel.title)
+            .build_cartesian_2d(0.0..x_max, (lo..hi.max(lo * 10.0)).log_scale())?;
         chart
             .configure_mesh()
             .x_label_formatter(&x_fmt)
             .label_style(font(12))
             .draw()?;
         draw_series(&mut chart, panel, keep)?;
-        legend(&mut chart)?;
     } else {
         let pad = ((hi - lo) * 0.08).max(1e-6);
-        let mut chart = builder(area, &panel.title).build_cartesian_2d(0.0..x_max, (lo - pad)..(hi + pad))?;
+        let mut chart =
+            builder(area, &panel.title).build_cartesian_2d(0.0..x_max, (lo - pad)..(hi + pad))?;
         chart
             .configure_mesh()
             .x_label_formatter(&x_fmt)
             .label_style(font(12))
             .draw()?;
         draw_series(&mut chart, panel, keep)?;
-        legend(&mut chart)?;
     }
     Ok(())
 }
@@ -106,6 +106,7 @@ fn builder<'a, 'b, DB: DrawingBackend>(
     b
 }
 
+/// The panel's lines (references dashed) and its legend.
 fn draw_series<'a, DB, X, Y>(
     chart: &mut ChartContext<'a, DB, Cartesian2d<X, Y>>,
     panel: &Panel,
@@ -132,7 +133,7 @@ where
                 .legend(move |(x, y)| PathElement::new([(x, y), (x + 16, y)], c.stroke_width(2)));
         }
     }
-    Ok(())
+    legend(chart)
 }
 
 fn legend<'a, DB, X, Y>(chart: &mut ChartContext<'a, DB, Cartesian2d<X, Y>>) -> DrawResult
