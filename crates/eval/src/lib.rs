@@ -48,7 +48,6 @@ pub mod seeds;
 pub use agents::{Agent, CheckpointAgent, FrontierAgent, FrontierConfig, Observation, RandomAgent};
 pub use error::EvalError;
 pub use protocol::{
-    evaluate_until,
-    evaluate, evaluate_with, format_table, play_episode, summarize, write_eval_file, EvalConfig,
-    Summary,
+    evaluate, evaluate_until, evaluate_with, format_table, play_episode, summarize,
+    write_eval_file, EvalConfig, Summary,
 };

@@ -103,7 +103,8 @@ mod tests {
     #[test]
     fn causes_already_in_the_message_are_not_repeated() {
         let io = std::io::Error::other("File too large");
-        let err = anyhow::Error::new(impala::TrainError::io("/r/ckpt", io)).context("training into /r");
+        let err =
+            anyhow::Error::new(impala::TrainError::io("/r/ckpt", io)).context("training into /r");
         assert_eq!(
             chain_message(&err),
             "training into /r: writing /r/ckpt: File too large"

@@ -105,7 +105,10 @@ fn assert_clean_stop(o: &Output, out: &Path) {
         err.contains("interrupted") && err.contains("--resume"),
         "{err}"
     );
-    assert!(!err.contains('\u{1b}'), "ANSI escape in a piped log: {err:?}");
+    assert!(
+        !err.contains('\u{1b}'),
+        "ANSI escape in a piped log: {err:?}"
+    );
     let s = summary(out);
     let frames = s["frames"].as_u64().unwrap();
     assert_eq!(s["finished"], false);
@@ -171,10 +174,18 @@ fn sigkill_then_resume_continues_from_the_newest_checkpoint() {
         .unwrap();
     let newest: u64 = checkpoints(&out)
         .iter()
-        .filter_map(|n| n.strip_prefix("ckpt-")?.strip_suffix(".safetensors")?.parse().ok())
+        .filter_map(|n| {
+            n.strip_prefix("ckpt-")?
+                .strip_suffix(".safetensors")?
+                .parse()
+                .ok()
+        })
         .max()
         .unwrap();
-    assert!(logged - newest <= 32, "at most one interval behind: {logged} vs {newest}");
+    assert!(
+        logged - newest <= 32,
+        "at most one interval behind: {logged} vs {newest}"
+    );
     let budget = logged + 64;
     let o = bin()
         .args(["train", "--resume", "--no-progress", "--frames"])
@@ -190,7 +201,10 @@ fn sigkill_then_resume_continues_from_the_newest_checkpoint() {
         "{err}"
     );
     let s = summary(&out);
-    assert_eq!((s["frames"].as_u64(), s["finished"].as_bool()), (Some(budget), Some(true)));
+    assert_eq!(
+        (s["frames"].as_u64(), s["finished"].as_bool()),
+        (Some(budget), Some(true))
+    );
     assert_eq!(assert_contiguous(&out) as u64, budget / 32);
 }
 
@@ -222,7 +236,14 @@ fn a_damaged_newest_checkpoint_is_skipped_by_train_resume() {
     let out = dir.path().join("run");
     run_with_damaged_newest(&out);
     let o = bin()
-        .args(["train", "--resume", "--no-progress", "--frames", "96", "--out"])
+        .args([
+            "train",
+            "--resume",
+            "--no-progress",
+            "--frames",
+            "96",
+            "--out",
+        ])
         .arg(&out)
         .output()
         .unwrap();
@@ -234,7 +255,10 @@ fn a_damaged_newest_checkpoint_is_skipped_by_train_resume() {
             && err.contains("checksum"),
         "a warning naming the damaged file: {err}"
     );
-    assert!(err.contains(&format!("{} at 32 frames", ckpt_name(32))), "{err}");
+    assert!(
+        err.contains(&format!("{} at 32 frames", ckpt_name(32))),
+        "{err}"
+    );
     assert_eq!(summary(&out)["frames"], 96);
     assert_eq!(assert_contiguous(&out), 3);
 }
@@ -246,7 +270,16 @@ fn a_damaged_newest_checkpoint_is_skipped_by_eval_of_the_run_directory() {
     run_with_damaged_newest(&out);
     let file = dir.path().join("eval.json");
     let o = bin()
-        .args(["eval", "--task", "smoke", "--runs", "1", "--episodes", "1", "--checkpoint"])
+        .args([
+            "eval",
+            "--task",
+            "smoke",
+            "--runs",
+            "1",
+            "--episodes",
+            "1",
+            "--checkpoint",
+        ])
         .arg(&out)
         .arg("--out")
         .arg(&file)
@@ -261,18 +294,33 @@ fn a_damaged_newest_checkpoint_is_skipped_by_eval_of_the_run_directory() {
     let eval: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(&file).unwrap()).unwrap();
     assert!(
-        eval["checkpoint"].as_str().unwrap().ends_with(&ckpt_name(32)),
+        eval["checkpoint"]
+            .as_str()
+            .unwrap()
+            .ends_with(&ckpt_name(32)),
         "{eval}"
     );
     // A damaged file named directly is refused, with its name.
     let o = bin()
-        .args(["eval", "--task", "smoke", "--runs", "1", "--episodes", "1", "--checkpoint"])
+        .args([
+            "eval",
+            "--task",
+            "smoke",
+            "--runs",
+            "1",
+            "--episodes",
+            "1",
+            "--checkpoint",
+        ])
         .arg(out.join("checkpoints").join(ckpt_name(64)))
         .output()
         .unwrap();
     let err = String::from_utf8_lossy(&o.stderr);
     assert_eq!(o.status.code(), Some(2), "{err}");
-    assert!(err.contains(&ckpt_name(64)) && err.contains("corrupt"), "{err}");
+    assert!(
+        err.contains(&ckpt_name(64)) && err.contains("corrupt"),
+        "{err}"
+    );
 }
 
 #[test]
@@ -288,7 +336,10 @@ fn a_full_disk_names_the_file_keeps_the_previous_checkpoint_and_stops_cleanly() 
         .unwrap();
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     let before = std::fs::read(out.join("checkpoints").join(ckpt_name(64))).unwrap();
-    assert!(before.len() > 256 * 1024, "the limit below must refuse a checkpoint");
+    assert!(
+        before.len() > 256 * 1024,
+        "the limit below must refuse a checkpoint"
+    );
     // RLIMIT_FSIZE of 256 KiB: metrics and config fit, a checkpoint (≈ 0.5 MB) does not.
     // SIGXFSZ ignored, so the write fails with EFBIG, as ENOSPC would on a full disk.
     let script = format!(
@@ -314,16 +365,29 @@ fn a_full_disk_names_the_file_keeps_the_previous_checkpoint_and_stops_cleanly() 
         before
     );
     let s = summary(&out);
-    assert_eq!((s["frames"].as_u64(), s["finished"].as_bool()), (Some(96), Some(false)));
+    assert_eq!(
+        (s["frames"].as_u64(), s["finished"].as_bool()),
+        (Some(96), Some(false))
+    );
     // With space again, the run resumes from the intact checkpoint.
     let o = bin()
-        .args(["train", "--resume", "--no-progress", "--frames", "128", "--out"])
+        .args([
+            "train",
+            "--resume",
+            "--no-progress",
+            "--frames",
+            "128",
+            "--out",
+        ])
         .arg(&out)
         .output()
         .unwrap();
     let err = String::from_utf8_lossy(&o.stderr);
     assert!(o.status.success(), "{err}");
-    assert!(err.contains(&format!("{} at 64 frames", ckpt_name(64))), "{err}");
+    assert!(
+        err.contains(&format!("{} at 64 frames", ckpt_name(64))),
+        "{err}"
+    );
     assert_eq!(assert_contiguous(&out), 4);
 }
 
@@ -342,7 +406,11 @@ fn nan_losses_are_skipped_counted_and_stop_the_run_keeping_the_last_good_checkpo
         .unwrap();
     let err = String::from_utf8_lossy(&o.stderr);
     assert_eq!(o.status.code(), Some(2), "{err}");
-    assert_eq!(err.matches("skipped update 2: non-finite").count(), 3, "{err}");
+    assert_eq!(
+        err.matches("skipped update 2: non-finite").count(),
+        3,
+        "{err}"
+    );
     assert!(
         err.contains("3 consecutive updates had a NaN/inf")
             && err.contains("last good checkpoint is kept"),
@@ -350,7 +418,11 @@ fn nan_losses_are_skipped_counted_and_stop_the_run_keeping_the_last_good_checkpo
     );
     let s = summary(&out);
     assert_eq!(
-        (s["steps"].as_u64(), s["frames"].as_u64(), s["skipped_updates"].as_u64()),
+        (
+            s["steps"].as_u64(),
+            s["frames"].as_u64(),
+            s["skipped_updates"].as_u64()
+        ),
         (Some(2), Some(64), Some(3))
     );
     assert_eq!(checkpoints(&out).last(), Some(&ckpt_name(64)));
@@ -358,13 +430,23 @@ fn nan_losses_are_skipped_counted_and_stop_the_run_keeping_the_last_good_checkpo
         .expect("the last good checkpoint loads");
     // And it resumes (without the fault) from there: the state before the bad updates.
     let o = bin()
-        .args(["train", "--resume", "--no-progress", "--frames", "96", "--out"])
+        .args([
+            "train",
+            "--resume",
+            "--no-progress",
+            "--frames",
+            "96",
+            "--out",
+        ])
         .arg(&out)
         .output()
         .unwrap();
     let err = String::from_utf8_lossy(&o.stderr);
     assert!(o.status.success(), "{err}");
-    assert!(err.contains(&format!("{} at 64 frames, step 2", ckpt_name(64))), "{err}");
+    assert!(
+        err.contains(&format!("{} at 64 frames, step 2", ckpt_name(64))),
+        "{err}"
+    );
     assert_eq!(summary(&out)["skipped_updates"], 0);
     assert_eq!(assert_contiguous(&out), 3);
 }
@@ -374,24 +456,43 @@ fn the_soak_survives_kills_and_a_damaged_checkpoint() {
     let dir = tempfile::tempdir().unwrap();
     let out = dir.path().join("soak");
     let o = bin()
-        .args(["bench", "soak", "--kills", "4", "--damage-every", "2", "--out"])
+        .args([
+            "bench",
+            "soak",
+            "--kills",
+            "4",
+            "--damage-every",
+            "2",
+            "--out",
+        ])
         .arg(&out)
         .output()
         .unwrap();
     let err = String::from_utf8_lossy(&o.stderr);
     assert!(o.status.success(), "{err}");
     let s: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
-    assert_eq!((s["kills_tried"].as_u64(), s["kills_survived"].as_u64()), (Some(4), Some(4)));
+    assert_eq!(
+        (s["kills_tried"].as_u64(), s["kills_survived"].as_u64()),
+        (Some(4), Some(4))
+    );
     assert_eq!(s["damaged_skipped_with_warning"], 2, "{s}");
-    assert!(s["max_frames_lost_undamaged"].as_u64().unwrap() <= 32, "{s}");
+    assert!(
+        s["max_frames_lost_undamaged"].as_u64().unwrap() <= 32,
+        "{s}"
+    );
 }
 
 // ---- the play server ----
 
 /// `impala-lm play` on a free port; returns the server and its address.
-fn play_server(dir: &Path, extra: &[&str]) -> (Guard, String, BufReader<std::process::ChildStderr>) {
+fn play_server(
+    dir: &Path,
+    extra: &[&str],
+) -> (Guard, String, BufReader<std::process::ChildStderr>) {
     let mut child = bin()
-        .args(["play", "--task", "smoke", "--port", "0", "--seed", "1", "--view", "96x72"])
+        .args([
+            "play", "--task", "smoke", "--port", "0", "--seed", "1", "--view", "96x72",
+        ])
         .args(extra)
         .arg("--results")
         .arg(dir.join("human.jsonl"))
@@ -583,7 +684,10 @@ fn oversized_messages_are_answered_or_cut_off_and_the_server_goes_on() {
     assert!(next_text(&mut ws).contains("\"hello\""));
     // Over the 1 KiB message limit but inside the frame limit: an error naming the limit.
     let pad = "x".repeat(2000);
-    send_text(&mut ws, format!(r#"{{"type":"start","pad":"{pad}"}}"#).as_bytes());
+    send_text(
+        &mut ws,
+        format!(r#"{{"type":"start","pad":"{pad}"}}"#).as_bytes(),
+    );
     let deadline = Instant::now() + Duration::from_secs(60);
     loop {
         let t = next_text(&mut ws);

@@ -44,7 +44,10 @@ where
         ..Config::default()
     };
     let mut runner = TestRunner::new(config);
-    let (n, slowest) = (std::cell::Cell::new(0u64), std::cell::Cell::new(Duration::ZERO));
+    let (n, slowest) = (
+        std::cell::Cell::new(0u64),
+        std::cell::Cell::new(Duration::ZERO),
+    );
     let accepted = std::cell::Cell::new(0u64);
     let result = runner.run(&strategy, |value| {
         let t = Instant::now();
@@ -82,9 +85,39 @@ enum Edit {
 
 /// Tokens that tend to reach deep into TOML / JSON parsers.
 const TOKENS: &[&str] = &[
-    "\"", "'", "[", "]", "{", "}", "=", ",", ":", "\n", "#", "\\u0000", "\\", "nan", "inf",
-    "-inf", "1e999", "-1", "0", "18446744073709551616", "-9223372036854775809", "true",
-    "null", "[[", "]]", "\"\"\"", "0x7f", "1_000", "\u{feff}", "é", "\u{0}", "  ", ".",
+    "\"",
+    "'",
+    "[",
+    "]",
+    "{",
+    "}",
+    "=",
+    ",",
+    ":",
+    "\n",
+    "#",
+    "\\u0000",
+    "\\",
+    "nan",
+    "inf",
+    "-inf",
+    "1e999",
+    "-1",
+    "0",
+    "18446744073709551616",
+    "-9223372036854775809",
+    "true",
+    "null",
+    "[[",
+    "]]",
+    "\"\"\"",
+    "0x7f",
+    "1_000",
+    "\u{feff}",
+    "é",
+    "\u{0}",
+    "  ",
+    ".",
 ];
 
 fn edit() -> impl Strategy<Value = Edit> {
@@ -128,8 +161,13 @@ fn apply(mut bytes: Vec<u8>, edits: &[Edit]) -> Vec<u8> {
 
 /// Seeds mutated by 0..4 edits, as text (lossy: the parsers take `&str`).
 fn mutated_text(seeds: Vec<String>) -> impl Strategy<Value = String> {
-    (prop::sample::select(seeds), prop::collection::vec(edit(), 0..4))
-        .prop_map(|(seed, edits)| String::from_utf8_lossy(&apply(seed.into_bytes(), &edits)).into_owned())
+    (
+        prop::sample::select(seeds),
+        prop::collection::vec(edit(), 0..4),
+    )
+        .prop_map(|(seed, edits)| {
+            String::from_utf8_lossy(&apply(seed.into_bytes(), &edits)).into_owned()
+        })
 }
 
 /// A TOML value of any type, often at or past the edge of a range.
@@ -137,10 +175,36 @@ fn toml_value() -> impl Strategy<Value = String> {
     prop_oneof![
         any::<i64>().prop_map(|v| v.to_string()),
         prop::sample::select(vec![
-            "0", "1", "-1", "3", "7", "1001", "1003", "2147483648", "9223372036854775807",
-            "1e12", "1e13", "0.0", "-0.0", "nan", "inf", "-inf", "1e-300", "0.5", "true",
-            "false", "\"\"", "\"smoke\"", "\"stage1\"", "\"/etc/passwd\"", "[]", "[1, 2]",
-            "{}", "\"pose,map\"", "\"tiny\"", "\"cuda\"",
+            "0",
+            "1",
+            "-1",
+            "3",
+            "7",
+            "1001",
+            "1003",
+            "2147483648",
+            "9223372036854775807",
+            "1e12",
+            "1e13",
+            "0.0",
+            "-0.0",
+            "nan",
+            "inf",
+            "-inf",
+            "1e-300",
+            "0.5",
+            "true",
+            "false",
+            "\"\"",
+            "\"smoke\"",
+            "\"stage1\"",
+            "\"/etc/passwd\"",
+            "[]",
+            "[1, 2]",
+            "{}",
+            "\"pose,map\"",
+            "\"tiny\"",
+            "\"cuda\"",
         ])
         .prop_map(str::to_string),
         any::<f64>().prop_map(|v| format!("{v:?}")),
@@ -153,7 +217,11 @@ fn keys_of(text: &str) -> Vec<String> {
     fn walk(prefix: &str, v: &toml::Value, out: &mut Vec<String>) {
         if let toml::Value::Table(t) = v {
             for (k, v) in t {
-                let key = if prefix.is_empty() { k.clone() } else { format!("{prefix}.{k}") };
+                let key = if prefix.is_empty() {
+                    k.clone()
+                } else {
+                    format!("{prefix}.{k}")
+                };
                 if v.is_table() {
                     walk(&key, v, out);
                 } else {
@@ -214,8 +282,12 @@ fn check_task(text: &str) -> bool {
 /// A seed document with one key set to another value (mostly still valid TOML).
 fn one_field(seeds: Vec<String>) -> impl Strategy<Value = String> {
     let keys = keys_of(&seeds[0]);
-    (prop::sample::select(seeds), prop::sample::select(keys), toml_value()).prop_map(
-        |(seed, key, value)| {
+    (
+        prop::sample::select(seeds),
+        prop::sample::select(keys),
+        toml_value(),
+    )
+        .prop_map(|(seed, key, value)| {
             let mut doc: toml::Value = seed.parse().unwrap();
             let parsed: Result<toml::Value, _> = format!("v = {value}").parse();
             if let Ok(toml::Value::Table(mut t)) = parsed {
@@ -225,11 +297,12 @@ fn one_field(seeds: Vec<String>) -> impl Strategy<Value = String> {
                 for p in &parts[..parts.len() - 1] {
                     cur = cur.get_mut(*p).unwrap();
                 }
-                cur.as_table_mut().unwrap().insert(parts[parts.len() - 1].into(), v);
+                cur.as_table_mut()
+                    .unwrap()
+                    .insert(parts[parts.len() - 1].into(), v);
             }
             toml::to_string(&doc).unwrap()
-        },
-    )
+        })
 }
 
 #[test]
@@ -263,12 +336,17 @@ fn experiment_toml() {
         1 => generated_toml(keys),
         2 => one_field(vec![seed]),
     ];
-    fuzz("experiment_toml", cases(1.0), strategy, |text| check_experiment(&text));
+    fuzz("experiment_toml", cases(1.0), strategy, |text| {
+        check_experiment(&text)
+    });
 }
 
 #[test]
 fn set_overrides() {
-    let known: Vec<String> = impala::config::FIELDS.iter().map(|(k, _)| k.to_string()).collect();
+    let known: Vec<String> = impala::config::FIELDS
+        .iter()
+        .map(|(k, _)| k.to_string())
+        .collect();
     let key = prop_oneof![
         8 => prop::sample::select(known),
         1 => "[a-z_.]{0,16}",
@@ -276,8 +354,11 @@ fn set_overrides() {
     ];
     let value = prop_oneof![toml_value(), ".{0,24}"];
     let strategy = prop::collection::vec((key, value), 1..6);
-    fuzz("set_overrides", cases(1.0), strategy, |pairs| {
-        match impala::ExperimentConfig::load(None, &pairs) {
+    fuzz(
+        "set_overrides",
+        cases(1.0),
+        strategy,
+        |pairs| match impala::ExperimentConfig::load(None, &pairs) {
             Ok(cfg) => {
                 cfg.validate().expect("load validates");
                 true
@@ -291,8 +372,8 @@ fn set_overrides() {
                 );
                 false
             }
-        }
-    });
+        },
+    );
 }
 
 // ---- maze parameters ----
@@ -314,7 +395,13 @@ fn maze_parameters() {
     let prob = prop_oneof![4 => 0.0f64..=1.0, 1 => any::<f64>()];
     let strategy = (
         (side.clone(), side, count.clone(), small.clone(), small),
-        (count.clone(), prob, 0usize..30, any::<bool>(), any::<bool>()),
+        (
+            count.clone(),
+            prob,
+            0usize..30,
+            any::<bool>(),
+            any::<bool>(),
+        ),
         (count.clone(), token(), count, token(), any::<u64>()),
     );
     fuzz("maze_parameters", cases(1.0), strategy, |(a, b, c)| {
@@ -405,7 +492,8 @@ fn checkpoint_bytes() {
         ]
         .prop_map(CkptEdit::HeaderLength),
         prop::collection::vec(edit(), 1..6).prop_map(CkptEdit::Bytes),
-        (0..header_len, any::<u8>()).prop_map(|(at, byte)| CkptEdit::HeaderByte { at: at + 8, byte }),
+        (0..header_len, any::<u8>())
+            .prop_map(|(at, byte)| CkptEdit::HeaderByte { at: at + 8, byte }),
     ];
     fuzz("checkpoint_bytes", cases(1.0), strategy, |e| {
         let bytes = match e {
@@ -454,9 +542,11 @@ fn checkpoint_tensors() {
     let strategy = prop_oneof![
         (0..n).prop_map(TensorEdit::Drop),
         (0..n, "[a-z/]{1,20}").prop_map(|(i, s)| TensorEdit::Rename(i, s)),
-        (0..n, prop::collection::vec(0usize..70, 0..5)).prop_map(|(i, s)| TensorEdit::Reshape(i, s)),
+        (0..n, prop::collection::vec(0usize..70, 0..5))
+            .prop_map(|(i, s)| TensorEdit::Reshape(i, s)),
         (0..n, 0u8..6).prop_map(|(i, t)| TensorEdit::Retype(i, t)),
-        ("[a-z/]{1,20}", prop::collection::vec(0usize..9, 0..3)).prop_map(|(s, sh)| TensorEdit::Add(s, sh)),
+        ("[a-z/]{1,20}", prop::collection::vec(0usize..9, 0..3))
+            .prop_map(|(s, sh)| TensorEdit::Add(s, sh)),
         mutated_text(vec![good.meta.config.clone()]).prop_map(TensorEdit::Config),
     ];
     let task = lab::TaskConfig::named("smoke").unwrap();
@@ -476,8 +566,14 @@ fn checkpoint_tensors() {
             }
             TensorEdit::Retype(i, d) => {
                 let t = &mut c.tensors[i];
-                t.dtype = [Dtype::F16, Dtype::BF16, Dtype::F64, Dtype::I64, Dtype::U8, Dtype::BOOL]
-                    [d as usize];
+                t.dtype = [
+                    Dtype::F16,
+                    Dtype::BF16,
+                    Dtype::F64,
+                    Dtype::I64,
+                    Dtype::U8,
+                    Dtype::BOOL,
+                ][d as usize];
                 let elems: usize = t.shape.iter().product();
                 t.data = vec![0u8; elems * t.dtype.size()];
             }
@@ -492,7 +588,9 @@ fn checkpoint_tensors() {
             }
             TensorEdit::Config(text) => c.meta.config = text,
         }
-        let Ok(bytes) = c.to_bytes() else { return false };
+        let Ok(bytes) = c.to_bytes() else {
+            return false;
+        };
         std::fs::write(&path, &bytes).unwrap();
         // What `eval --checkpoint FILE` and `play --checkpoint FILE` do with it.
         match eval::CheckpointAgent::load(&path, &task, tch::Device::Cpu, false) {
@@ -528,8 +626,11 @@ fn websocket_messages() {
         1 => (0usize..5000).prop_map(|n| format!(r#"{{"type":"start","pad":"{}"}}"#, "x".repeat(n))),
         1 => (0usize..200).prop_map(|n| format!("{}{}", "[".repeat(n), "]".repeat(n))),
     ];
-    fuzz("websocket_messages", cases(1.0), strategy, |text| {
-        match play::ClientMessage::parse(&text) {
+    fuzz(
+        "websocket_messages",
+        cases(1.0),
+        strategy,
+        |text| match play::ClientMessage::parse(&text) {
             Ok(_) => {
                 assert!(text.len() <= play::protocol::MAX_CLIENT_MESSAGE);
                 true
@@ -538,8 +639,8 @@ fn websocket_messages() {
                 assert_names_something("message", &e.to_string());
                 false
             }
-        }
-    });
+        },
+    );
 }
 
 // ---- metrics and evaluation JSON read by `report` ----
@@ -558,7 +659,8 @@ fn eval_seed() -> String {
     serde_json::to_string(&file).unwrap()
 }
 
-const LEARNER_LINE: &str = r#"{"step":0,"frames":32,"wall_s":0.5,"losses/total":1.5,"charts/episodic_return":2.0}"#;
+const LEARNER_LINE: &str =
+    r#"{"step":0,"frames":32,"wall_s":0.5,"losses/total":1.5,"charts/episodic_return":2.0}"#;
 const EPISODE_LINE: &str =
     r#"{"frames":400,"return":3.0,"levels":0,"episode_frames":400,"actor":1,"wall_s":1.5}"#;
 
@@ -596,26 +698,41 @@ fn report_directory() {
     );
     let root = tempfile::tempdir().unwrap();
     let mut k = 0u64;
-    fuzz("report_directory", cases(0.1), strategy, |(which, eval_text, learner, episodes)| {
-        // One file fuzzed at a time (3: none), so that the others' checks pass and the
-        // fuzzed one reaches the plots.
-        let eval_text = if which == 0 { eval_text } else { seeds.0.clone() };
-        let learner = if which == 1 { learner } else { seeds.1.clone() };
-        let episodes = if which == 2 { episodes } else { seeds.2.clone() };
-        k += 1;
-        let dir = root.path().join(k.to_string());
-        write_experiment(&dir, &eval_text, &learner, &episodes);
-        let ok = match report::build_report(&report::ReportOptions::new(&dir)) {
-            Ok(_) => true,
-            Err(e) => {
-                assert_names_something("report", &e.to_string());
-                if std::env::var_os("FUZZ_DEBUG").is_some() { eprintln!("{e}"); }
-                false
-            }
-        };
-        let _ = std::fs::remove_dir_all(&dir);
-        ok
-    });
+    fuzz(
+        "report_directory",
+        cases(0.1),
+        strategy,
+        |(which, eval_text, learner, episodes)| {
+            // One file fuzzed at a time (3: none), so that the others' checks pass and the
+            // fuzzed one reaches the plots.
+            let eval_text = if which == 0 {
+                eval_text
+            } else {
+                seeds.0.clone()
+            };
+            let learner = if which == 1 { learner } else { seeds.1.clone() };
+            let episodes = if which == 2 {
+                episodes
+            } else {
+                seeds.2.clone()
+            };
+            k += 1;
+            let dir = root.path().join(k.to_string());
+            write_experiment(&dir, &eval_text, &learner, &episodes);
+            let ok = match report::build_report(&report::ReportOptions::new(&dir)) {
+                Ok(_) => true,
+                Err(e) => {
+                    assert_names_something("report", &e.to_string());
+                    if std::env::var_os("FUZZ_DEBUG").is_some() {
+                        eprintln!("{e}");
+                    }
+                    false
+                }
+            };
+            let _ = std::fs::remove_dir_all(&dir);
+            ok
+        },
+    );
 }
 
 fn write_experiment(dir: &Path, eval_text: &str, learner: &str, episodes: &str) {

@@ -428,7 +428,9 @@ mod tests {
             assert!(CheckpointDir::is_temp_name(stale), "{stale}");
             std::fs::write(dir.path().join(stale), b"half a checkpoint").unwrap();
         }
-        assert!(!CheckpointDir::is_temp_name("ckpt-0000000000100.safetensors"));
+        assert!(!CheckpointDir::is_temp_name(
+            "ckpt-0000000000100.safetensors"
+        ));
         let frames: Vec<u64> = cd.list().unwrap().into_iter().map(|(f, _)| f).collect();
         assert_eq!(frames, vec![100]);
         assert_eq!(cd.remove_stale_temps().unwrap(), 3);
@@ -438,10 +440,14 @@ mod tests {
     #[test]
     fn a_run_directory_or_its_checkpoints_folder_is_found() {
         let dir = tempfile::tempdir().unwrap();
-        assert!(CheckpointDir::of_run_or_folder(dir.path()).unwrap().is_none());
+        assert!(CheckpointDir::of_run_or_folder(dir.path())
+            .unwrap()
+            .is_none());
         let cd = CheckpointDir::new(dir.path().join("checkpoints"), 3);
         cd.save(&ckpt(100)).unwrap();
-        let via_run = CheckpointDir::of_run_or_folder(dir.path()).unwrap().unwrap();
+        let via_run = CheckpointDir::of_run_or_folder(dir.path())
+            .unwrap()
+            .unwrap();
         let via_folder = CheckpointDir::of_run_or_folder(cd.dir()).unwrap().unwrap();
         assert_eq!(via_run.dir(), cd.dir());
         assert_eq!(via_folder.dir(), cd.dir());

@@ -318,8 +318,7 @@ pub fn train(opts: TrainOptions) -> Result<TrainOutcome, TrainError> {
         // A run killed before its first checkpoint left metrics of lost work: drop them, or
         // the fresh start would repeat their steps.
         truncate_jsonl_after(&run.learner(), 0).map_err(|e| TrainError::io(run.learner(), e))?;
-        truncate_jsonl_after(&run.episodes(), 0)
-            .map_err(|e| TrainError::io(run.episodes(), e))?;
+        truncate_jsonl_after(&run.episodes(), 0).map_err(|e| TrainError::io(run.episodes(), e))?;
     } else if let Some(init) = &opts.init_from {
         learner.load(init).map_err(agent_error)?;
         tracing::info!("starting from the network of {}", init.display());

@@ -138,7 +138,10 @@ mod tests {
             classify(Some(t0), t0 + Duration::from_secs(30), g),
             SignalAction::Exit
         );
-        assert!(GRACE >= Duration::from_secs(1), "the issue asks for at least a second");
+        assert!(
+            GRACE >= Duration::from_secs(1),
+            "the issue asks for at least a second"
+        );
     }
 
     #[test]

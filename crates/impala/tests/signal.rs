@@ -40,7 +40,13 @@ fn kill(sig: &str, pid: u32) {
 fn copies_are_ignored_and_a_deliberate_second_signal_exits_at_once() {
     for sig in ["-INT", "-TERM"] {
         let mut child = Command::new(std::env::current_exe().unwrap())
-            .args(["--exact", "child_process", "--nocapture", "--test-threads", "1"])
+            .args([
+                "--exact",
+                "child_process",
+                "--nocapture",
+                "--test-threads",
+                "1",
+            ])
             .env(CHILD, "1")
             .stdout(Stdio::piped())
             .stderr(Stdio::piped())
@@ -50,7 +56,10 @@ fn copies_are_ignored_and_a_deliberate_second_signal_exits_at_once() {
         let mut line = String::new();
         while !line.contains("ready") {
             line.clear();
-            assert!(out.read_line(&mut line).unwrap() > 0, "the child ended early");
+            assert!(
+                out.read_line(&mut line).unwrap() > 0,
+                "the child ended early"
+            );
         }
         // Three copies (the process, its group, a process manager): back to back, then spaced
         // so that each is surely delivered on its own, all well inside the grace window.
@@ -60,7 +69,10 @@ fn copies_are_ignored_and_a_deliberate_second_signal_exits_at_once() {
         kill(sig, child.id());
         while !line.contains("stop requested") {
             line.clear();
-            assert!(out.read_line(&mut line).unwrap() > 0, "the child ended early");
+            assert!(
+                out.read_line(&mut line).unwrap() > 0,
+                "the child ended early"
+            );
         }
         // Well inside the grace window the copies changed nothing: still running.
         std::thread::sleep(GRACE / 3);

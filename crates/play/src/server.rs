@@ -113,9 +113,7 @@ pub async fn serve(
     shutdown: impl std::future::Future<Output = ()> + Send + 'static,
 ) -> Result<(), PlayError> {
     let options = ServerOptions {
-        loopback: listener
-            .local_addr()
-            .map_or(true, |a| a.ip().is_loopback()),
+        loopback: listener.local_addr().map_or(true, |a| a.ip().is_loopback()),
         ..ServerOptions::default()
     };
     serve_with(listener, shared, options, shutdown).await
@@ -170,11 +168,7 @@ pub fn run_until_stopped(
 /// Why an upgrade with these `Origin` and `Host` headers is refused, if it is. A request
 /// without `Origin` does not come from a web page (browsers always send it on a WebSocket
 /// handshake) and is allowed; one from a page must name this server itself.
-pub fn origin_refusal(
-    origin: Option<&str>,
-    host: Option<&str>,
-    loopback: bool,
-) -> Option<String> {
+pub fn origin_refusal(origin: Option<&str>, host: Option<&str>, loopback: bool) -> Option<String> {
     let origin = origin?;
     let Some(host) = host else {
         return Some("the request has an Origin but no Host header".into());
@@ -207,7 +201,11 @@ pub fn origin_refusal(
     }
 }
 
-async fn socket(ws: WebSocketUpgrade, State(state): State<ServerState>, headers: HeaderMap) -> Response {
+async fn socket(
+    ws: WebSocketUpgrade,
+    State(state): State<ServerState>,
+    headers: HeaderMap,
+) -> Response {
     let header = |name: header::HeaderName| headers.get(name).and_then(|v| v.to_str().ok());
     if let Some(reason) = origin_refusal(
         header(header::ORIGIN),
@@ -237,7 +235,9 @@ async fn admit(mut socket: WebSocket, state: ServerState) {
     let max = state.options.max_sessions;
     let taken = state
         .sessions
-        .fetch_update(Ordering::SeqCst, Ordering::SeqCst, |n| (n < max).then_some(n + 1));
+        .fetch_update(Ordering::SeqCst, Ordering::SeqCst, |n| {
+            (n < max).then_some(n + 1)
+        });
     if taken.is_err() {
         let err = PlayError::TooManySessions { max };
         tracing::warn!("{err}");

@@ -6,8 +6,8 @@ use std::path::PathBuf;
 
 use anyhow::{bail, Context};
 use eval::{
-    evaluate_until, format_table, write_eval_file, Agent, CheckpointAgent, EvalConfig, FrontierAgent,
-    FrontierConfig, RandomAgent,
+    evaluate_until, format_table, write_eval_file, Agent, CheckpointAgent, EvalConfig,
+    FrontierAgent, FrontierConfig, RandomAgent,
 };
 
 /// Who plays.

@@ -100,13 +100,19 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     };
     let stop = impala::signal::StopFlag::with_signals_doing("closing the pages' sessions")
         .context("installing the SIGINT/SIGTERM handler")?;
-    play::server::run_until_stopped(SocketAddr::new(args.host, args.port), shared, options, stop, |addr| {
-        // The first stdout line is the URL (tests read it when --port 0).
-        println!(
-            "impala-lm play: open http://{addr}/ (task {name}, seed {seed}, results {})",
-            results.display()
-        );
-        let _ = std::io::stdout().flush();
-    })?;
+    play::server::run_until_stopped(
+        SocketAddr::new(args.host, args.port),
+        shared,
+        options,
+        stop,
+        |addr| {
+            // The first stdout line is the URL (tests read it when --port 0).
+            println!(
+                "impala-lm play: open http://{addr}/ (task {name}, seed {seed}, results {})",
+                results.display()
+            );
+            let _ = std::io::stdout().flush();
+        },
+    )?;
     Ok(())
 }

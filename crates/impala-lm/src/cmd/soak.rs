@@ -179,8 +179,9 @@ fn check_learner(path: &Path) -> anyhow::Result<u64> {
     let (lines, _) = complete_lines(path)?;
     let mut last = 0;
     for (i, line) in lines.iter().enumerate() {
-        let v: serde_json::Value = serde_json::from_str(line)
-            .with_context(|| format!("{}: line {} is not JSON: {line:.80}", path.display(), i + 1))?;
+        let v: serde_json::Value = serde_json::from_str(line).with_context(|| {
+            format!("{}: line {} is not JSON: {line:.80}", path.display(), i + 1)
+        })?;
         let step = v["step"].as_u64();
         let frames = v["frames"].as_u64();
         ensure!(
@@ -202,7 +203,11 @@ fn check_episodes(path: &Path) -> anyhow::Result<usize> {
     let mut seen = std::collections::HashSet::new();
     for (i, line) in lines.iter().enumerate() {
         serde_json::from_str::<impala::output::EpisodeRecord>(line).with_context(|| {
-            format!("{}: line {} is not an episode: {line:.80}", path.display(), i + 1)
+            format!(
+                "{}: line {} is not an episode: {line:.80}",
+                path.display(),
+                i + 1
+            )
         })?;
         ensure!(
             seen.insert(line.clone()),
@@ -249,7 +254,11 @@ fn wait_for_update(
 
 /// The frame count of the last "resuming from … at F frames" line of the log after `offset`,
 /// and whether a "refusing checkpoint … NAME" warning came before it.
-fn resumed_at(log: &Path, offset: u64, damaged: Option<&str>) -> anyhow::Result<(Option<u64>, bool)> {
+fn resumed_at(
+    log: &Path,
+    offset: u64,
+    damaged: Option<&str>,
+) -> anyhow::Result<(Option<u64>, bool)> {
     let f = std::fs::File::open(log)?;
     let mut r = BufReader::new(f);
     std::io::Seek::seek(&mut r, std::io::SeekFrom::Start(offset))?;
@@ -329,8 +338,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         if let Some(mut rec) = pending.take() {
             let judged = (|| -> anyhow::Result<()> {
                 progressed.as_ref().map_err(|e| anyhow::anyhow!("{e}"))?;
-                let (resumed, warned) =
-                    resumed_at(&log, log_offset, rec.damaged.as_deref())?;
+                let (resumed, warned) = resumed_at(&log, log_offset, rec.damaged.as_deref())?;
                 let resumed = resumed.context("the run did not log where it resumed from")?;
                 rec.resumed_frames = Some(resumed);
                 let lost = rec.frames_logged.saturating_sub(resumed);
@@ -346,8 +354,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
                     summary.damaged_skipped_with_warning += 1;
                     summary.max_frames_lost_damaged = summary.max_frames_lost_damaged.max(lost);
                 } else {
-                    summary.max_frames_lost_undamaged =
-                        summary.max_frames_lost_undamaged.max(lost);
+                    summary.max_frames_lost_undamaged = summary.max_frames_lost_undamaged.max(lost);
                 }
                 check_learner(&run.learner())?;
                 check_episodes(&run.episodes())?;
@@ -369,9 +376,21 @@ pub fn run(args: Args) -> anyhow::Result<()> {
                         "resumed at {} frames ({} lost){}{}{}",
                         rec.resumed_frames.unwrap_or(0),
                         rec.frames_lost.unwrap_or(0),
-                        if rec.mid_checkpoint_write { ", killed mid-checkpoint-write" } else { "" },
-                        if rec.mid_jsonl_append { ", killed mid-append" } else { "" },
-                        if rec.damaged.is_some() { ", newest checkpoint damaged and skipped" } else { "" },
+                        if rec.mid_checkpoint_write {
+                            ", killed mid-checkpoint-write"
+                        } else {
+                            ""
+                        },
+                        if rec.mid_jsonl_append {
+                            ", killed mid-append"
+                        } else {
+                            ""
+                        },
+                        if rec.damaged.is_some() {
+                            ", newest checkpoint damaged and skipped"
+                        } else {
+                            ""
+                        },
                     ),
                     Some(p) => format!("FAILED: {p}"),
                 }
@@ -454,7 +473,9 @@ pub fn run(args: Args) -> anyhow::Result<()> {
                 let (_, newest) = list.last().unwrap();
                 let bytes = std::fs::read(newest)?;
                 std::fs::write(newest, &bytes[..bytes.len() / 2])?;
-                let mut f = std::fs::OpenOptions::new().append(true).open(run.learner())?;
+                let mut f = std::fs::OpenOptions::new()
+                    .append(true)
+                    .open(run.learner())?;
                 std::io::Write::write_all(&mut f, b"{\"step\":99999,\"fra")?;
                 rec.damaged = Some(
                     newest
