@@ -42,9 +42,11 @@
 mod generate;
 mod rng;
 
-/// Largest accepted height or width: keeps memory and the horseshoe pass
-/// (quadratic in the width) bounded.
-pub const MAX_SIDE: usize = 1001;
+/// Largest accepted height or width: keeps memory and generation time bounded (generation is
+/// super-linear in the area: 0.5 s at 101 × 101, 5 s at 301 × 301, 28 s at 501 × 501 in a
+/// release build; the thesis's largest maze is 19 × 19). At 127 × 127 the worst case found by
+/// fuzzing takes about a second.
+pub const MAX_SIDE: usize = 127;
 
 /// Largest count parameter: labmaze stores counts in a C++ `int`.
 const MAX_INT: usize = i32::MAX as usize;

@@ -30,7 +30,7 @@ fn each_bad_parameter_is_named_with_its_value_and_range() {
             },
             "width",
             "0",
-            "3..=1001",
+            "3..=127",
         ),
         (
             MazeParams {
@@ -39,16 +39,16 @@ fn each_bad_parameter_is_named_with_its_value_and_range() {
             },
             "width",
             "1",
-            "3..=1001",
+            "3..=127",
         ),
         (
             MazeParams {
-                height: 1003,
+                height: 129,
                 ..d.clone()
             },
             "height",
-            "1003",
-            "3..=1001",
+            "129",
+            "3..=127",
         ),
         (
             MazeParams {

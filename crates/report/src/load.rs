@@ -152,6 +152,53 @@ fn last_learner_frames(path: &Path) -> Result<Option<f64>, ReportError> {
     Ok(read_jsonl::<Frames>(path)?.last().map(|f| f.frames as f64))
 }
 
+/// An episode's numbers must be drawable: a finite return, and every waypoint and target inside
+/// its maze (100 units per cell, one cell of slack), else the file is refused by name.
+fn check_played(path: &Path, p: &Played) -> Result<(), ReportError> {
+    let rows = p.maze.lines().count().max(1) as f64;
+    let cols = p
+        .maze
+        .lines()
+        .map(|l| l.chars().count())
+        .max()
+        .unwrap_or(1)
+        .max(1) as f64;
+    // Without a maze text only finiteness and a generous bound are checked.
+    let (x_max, y_max) = if p.maze.trim().is_empty() {
+        (1e7, 1e7)
+    } else {
+        (100.0 * (cols + 1.0), 100.0 * (rows + 1.0))
+    };
+    let inside = |x: f64, y: f64| {
+        x.is_finite()
+            && y.is_finite()
+            && (-100.0..=x_max).contains(&x)
+            && (-100.0..=y_max).contains(&y)
+    };
+    let bad = |message: String| {
+        Err(ReportError::Invalid {
+            path: path.into(),
+            message,
+        })
+    };
+    if !p.ret.is_finite() {
+        return bad(format!("an episode's return is {}", p.ret));
+    }
+    if let Some(w) = p.trajectory.iter().find(|w| !inside(w.0, w.1)) {
+        return bad(format!(
+            "waypoint ({}, {}) lies outside its {cols}×{rows}-cell maze",
+            w.0, w.1
+        ));
+    }
+    if let Some(t) = p.targets.iter().find(|t| !inside(t.x, t.y)) {
+        return bad(format!(
+            "target ({}, {}) lies outside its {cols}×{rows}-cell maze",
+            t.x, t.y
+        ));
+    }
+    Ok(())
+}
+
 /// `DIR/eval/*.json` (by file name) and `DIR/human.jsonl`, merged per (test, agent).
 pub(crate) fn evals(dir: &Path, notes: &mut Vec<String>) -> Result<Evals, ReportError> {
     let mut evals = Evals::new();
@@ -186,6 +233,7 @@ pub(crate) fn evals(dir: &Path, notes: &mut Vec<String>) -> Result<Evals, Report
                     trajectory: e.trajectory,
                     targets: e.targets,
                 };
+                check_played(path, &played)?;
                 results.episodes.push(played);
             }
         }
@@ -194,13 +242,15 @@ pub(crate) fn evals(dir: &Path, notes: &mut Vec<String>) -> Result<Evals, Report
     if human_path.is_file() {
         for e in read_jsonl::<HumanEpisode>(&human_path)? {
             let results = agent_entry(&mut evals, &e.task, HUMAN_AGENT);
-            results.run_means.push(e.ret);
-            results.episodes.push(Played {
+            let played = Played {
                 ret: e.ret,
                 maze: e.maze,
                 trajectory: e.trajectory,
                 targets: e.targets,
-            });
+            };
+            check_played(&human_path, &played)?;
+            results.run_means.push(e.ret);
+            results.episodes.push(played);
         }
     }
     if evals.is_empty() {
@@ -227,4 +277,33 @@ fn agent_entry<'a>(evals: &'a mut Evals, task: &str, agent: &str) -> &'a mut Age
         }
     };
     &mut agents[i]
+}
+
+#[cfg(test)]
+mod check_tests {
+    use super::*;
+
+    fn played(x: f64) -> Played {
+        Played {
+            ret: 3.0,
+            maze: "*****\n*P A*\n*****".into(),
+            trajectory: vec![Waypoint(150.0, 150.0, 0), Waypoint(x, 150.0, 0)],
+            targets: Vec::new(),
+        }
+    }
+
+    #[test]
+    fn waypoints_outside_the_maze_are_refused_by_file() {
+        let path = Path::new("eval/test1.json");
+        assert!(check_played(path, &played(350.0)).is_ok());
+        // The value the long fuzz run found: plotters panicked on it before.
+        let err = check_played(path, &played(7_515_869_140_625.0))
+            .unwrap_err()
+            .to_string();
+        assert!(
+            err.contains("eval/test1.json") && err.contains("outside"),
+            "{err}"
+        );
+        assert!(check_played(path, &played(f64::NAN)).is_err());
+    }
 }

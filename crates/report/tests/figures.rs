@@ -133,7 +133,24 @@ fn ablation_figures_and_numbers() {
         Some((1000, 330)),
         "IMPALA-LM +pose+map+reward",
     );
-    assert_eq!(report.files.len(), 6);
+    // The six curve figures, and a diagnostics figure (png + svg) per run with learner metrics.
+    let diagnostics = out.path().join("diagnostics");
+    let (diag, curves): (Vec<_>, Vec<_>) = report
+        .files
+        .iter()
+        .partition(|f| f.starts_with(&diagnostics));
+    assert_eq!(curves.len(), 6);
+    let with_metrics = std::fs::read_dir(dir.join("runs"))
+        .unwrap()
+        .filter(|e| {
+            e.as_ref()
+                .unwrap()
+                .path()
+                .join("metrics/learner.jsonl")
+                .is_file()
+        })
+        .count();
+    assert_eq!(diag.len(), 2 * with_metrics);
     assert!(
         report
             .notes
