@@ -42,7 +42,8 @@ fn report_draws_figures_and_prints_tables() {
         "{stdout}"
     );
     assert!(
-        stdout.contains("note: ") && stdout.contains("wrote 6 files"),
+        // 6 curve files, and a diagnostics png + svg for each of the fixture's 12 runs.
+        stdout.contains("note: ") && stdout.contains("wrote 30 files"),
         "{stdout}"
     );
     for stem in ["learning_curves", "seeds", "frames_to_threshold"] {
