@@ -138,7 +138,7 @@ fn bad_flags_exit_2_with_a_helpful_message() {
         ),
         (
             vec!["--width", "0", "--seed", "1"],
-            vec!["--width", "0", "3..=1001"],
+            vec!["--width", "0", "3..=127"],
         ),
         (
             vec!["--room-min", "7", "--room-max", "5", "--seed", "1"],
