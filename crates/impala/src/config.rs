@@ -181,7 +181,7 @@ pub struct Threads {
     pub inference: usize,
     /// libtorch intra-op threads of the learner; default 1: the learner runs beside the actors
     /// on 2 cores, and a second OpenMP thread spin-waits for a busy core (docs/PERFORMANCE.md;
-    /// use 2 with `OMP_WAIT_POLICY=PASSIVE` in the environment).
+    /// 2 pays off with passive OpenMP waiting, which the `impala-lm` binary sets itself).
     pub learner: usize,
     /// Actor groups: each group owns `actors / groups` worlds and its own inference loop, so one
     /// group can step while another infers; default 1 (one forward pass over all actors; the
