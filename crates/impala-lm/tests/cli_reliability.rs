@@ -119,6 +119,24 @@ fn assert_clean_stop(o: &Output, out: &Path) {
     );
 }
 
+/// `train --resume --frames FRAMES --out OUT`: its output and its stderr as text.
+fn resume(out: &Path, frames: &str) -> (Output, String) {
+    let o = bin()
+        .args([
+            "train",
+            "--resume",
+            "--no-progress",
+            "--frames",
+            frames,
+            "--out",
+        ])
+        .arg(out)
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&o.stderr).into_owned();
+    (o, err)
+}
+
 #[test]
 fn timeout_sigint_with_double_delivery_writes_the_final_checkpoint_and_exits_0() {
     let dir = tempfile::tempdir().unwrap();
@@ -235,19 +253,7 @@ fn a_damaged_newest_checkpoint_is_skipped_by_train_resume() {
     let dir = tempfile::tempdir().unwrap();
     let out = dir.path().join("run");
     run_with_damaged_newest(&out);
-    let o = bin()
-        .args([
-            "train",
-            "--resume",
-            "--no-progress",
-            "--frames",
-            "96",
-            "--out",
-        ])
-        .arg(&out)
-        .output()
-        .unwrap();
-    let err = String::from_utf8_lossy(&o.stderr);
+    let (o, err) = resume(&out, "96");
     assert!(o.status.success(), "{err}");
     assert!(
         err.contains("refusing checkpoint")
@@ -370,19 +376,7 @@ fn a_full_disk_names_the_file_keeps_the_previous_checkpoint_and_stops_cleanly() 
         (Some(96), Some(false))
     );
     // With space again, the run resumes from the intact checkpoint.
-    let o = bin()
-        .args([
-            "train",
-            "--resume",
-            "--no-progress",
-            "--frames",
-            "128",
-            "--out",
-        ])
-        .arg(&out)
-        .output()
-        .unwrap();
-    let err = String::from_utf8_lossy(&o.stderr);
+    let (o, err) = resume(&out, "128");
     assert!(o.status.success(), "{err}");
     assert!(
         err.contains(&format!("{} at 64 frames", ckpt_name(64))),
@@ -429,19 +423,7 @@ fn nan_losses_are_skipped_counted_and_stop_the_run_keeping_the_last_good_checkpo
     impala::checkpoint::CheckpointDir::load(&out.join("checkpoints").join(ckpt_name(64)))
         .expect("the last good checkpoint loads");
     // And it resumes (without the fault) from there: the state before the bad updates.
-    let o = bin()
-        .args([
-            "train",
-            "--resume",
-            "--no-progress",
-            "--frames",
-            "96",
-            "--out",
-        ])
-        .arg(&out)
-        .output()
-        .unwrap();
-    let err = String::from_utf8_lossy(&o.stderr);
+    let (o, err) = resume(&out, "96");
     assert!(o.status.success(), "{err}");
     assert!(
         err.contains(&format!("{} at 64 frames, step 2", ckpt_name(64))),
