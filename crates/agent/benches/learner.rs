@@ -3,7 +3,8 @@
 //! `cargo bench -p agent --bench learner` (env `AGENT_BENCH_THREADS`, default 2;
 //! `AGENT_BENCH_DEVICE=cuda` to time on a GPU; `AGENT_BENCH_UPDATES`, default 3;
 //! `AGENT_BENCH_LAYOUTS=bf16` to time only matching layouts; `AGENT_BENCH_BREAKDOWN=1` for the
-//! encoder / unroll / backward split).
+//! encoder / unroll / backward split; `AGENT_BENCH_RETAIN_MEMORY=0` for glibc's default of
+//! unmapping freed blocks, the behaviour before `agent::retain_freed_memory`).
 
 use std::time::Instant;
 
@@ -133,6 +134,10 @@ fn median(mut v: Vec<f64>) -> f64 {
 }
 
 fn main() -> Result<(), agent::AgentError> {
+    let retain = std::env::var("AGENT_BENCH_RETAIN_MEMORY").map_or(true, |v| v != "0");
+    if retain {
+        agent::retain_freed_memory();
+    }
     let threads: usize = std::env::var("AGENT_BENCH_THREADS")
         .ok()
         .and_then(|s| s.parse().ok())
@@ -152,7 +157,7 @@ fn main() -> Result<(), agent::AgentError> {
     if std::env::var("AGENT_BENCH_BREAKDOWN").is_ok() {
         return breakdown(device, updates);
     }
-    println!("agent learner bench: device {device:?}, {threads} torch threads, batch {B}×{T1}, {updates} timed updates");
+    println!("agent learner bench: device {device:?}, {threads} torch threads, batch {B}×{T1}, {updates} timed updates, freed memory retained: {retain}");
     let vs = tch::nn::VarStore::new(Device::Cpu);
     let params = agent::Network::new(&vs.root(), &AgentConfig::default())?.parameter_count();
     println!("network parameters: {params}");

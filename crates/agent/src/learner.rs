@@ -185,6 +185,22 @@ pub struct UpdateReport {
     pub encoder_grad_norms: Vec<(String, f64)>,
     /// Number of updates applied so far, including this one.
     pub updates: u64,
+    /// Where the update's wall time went.
+    pub timings: UpdateTimings,
+}
+
+/// Wall seconds of the phases of one update (CPU: each phase has finished when its clock stops;
+/// on CUDA the kernels of a phase may still run in the next one).
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct UpdateTimings {
+    /// Unroll, V-trace and every loss.
+    pub forward_s: f64,
+    /// The per-term encoder backward passes of a diagnosed update (0 otherwise).
+    pub diagnostics_s: f64,
+    /// Backward of the total loss and the global gradient norm.
+    pub backward_s: f64,
+    /// Gradient clipping and the RMSProp step.
+    pub optimiser_s: f64,
 }
 
 impl UpdateReport {
@@ -616,8 +632,11 @@ impl Learner {
                 detail: format!("{learning_rate}, allowed finite >= 0"),
             });
         }
+        let clock = std::time::Instant::now();
+        let mut timings = UpdateTimings::default();
         let terms = self.losses(batch)?;
         let total = val(&terms.total);
+        timings.forward_s = clock.elapsed().as_secs_f64();
         if !total.is_finite() {
             return Err(AgentError::NonFinite {
                 what: "total loss".into(),
@@ -629,6 +648,7 @@ impl Learner {
         } else {
             Vec::new()
         };
+        timings.diagnostics_s = clock.elapsed().as_secs_f64() - timings.forward_s;
         let mut params = self.vs.trainable_variables();
         for p in params.iter_mut() {
             p.zero_grad();
@@ -657,6 +677,8 @@ impl Learner {
                 value: grad_norm,
             });
         }
+        let backward_end = clock.elapsed().as_secs_f64();
+        timings.backward_s = backward_end - timings.forward_s - timings.diagnostics_s;
         if let Some(max) = self.cfg.grad_clip_norm {
             if grad_norm > max {
                 let scale = max / grad_norm;
@@ -669,6 +691,7 @@ impl Learner {
         }
         self.opt.step(learning_rate);
         self.updates += 1;
+        timings.optimiser_s = clock.elapsed().as_secs_f64() - backward_end;
 
         let aux_val = |term: AuxTerm| {
             terms
@@ -710,6 +733,7 @@ impl Learner {
             aux_scale: terms.aux_scale,
             encoder_grad_norms,
             updates: self.updates,
+            timings,
         })
     }
 

@@ -60,6 +60,7 @@ mod config;
 mod cuda;
 mod learner;
 pub mod losses;
+mod memory;
 mod net;
 mod rmsprop;
 mod vtrace;
@@ -73,8 +74,10 @@ pub use config::{
 };
 pub use cuda::cuda_device;
 pub use learner::{
-    load_network, lr_at, AuxTerm, Batch, Learner, LossTerms, UpdateReport, POSITION_SCALE,
+    load_network, lr_at, AuxTerm, Batch, Learner, LossTerms, UpdateReport, UpdateTimings,
+    POSITION_SCALE,
 };
+pub use memory::retain_freed_memory;
 pub use net::{parameter_count, CoreState, NetOutput, Network, StepOutput};
 pub use rmsprop::RmsProp;
 pub use vtrace::{

@@ -520,8 +520,12 @@ fn checkpoint_round_trip_is_bit_exact_and_corruption_is_an_error() {
     assert!(oa.policy_logits.equal(&oc.policy_logits));
     assert!(oa.local_map.unwrap().equal(&oc.local_map.unwrap()));
     // The optimiser state came back too: the next update is identical.
-    let ra = a.update(&b, 0.01).unwrap();
-    let rc = c.update(&b, 0.01).unwrap();
+    let timeless = |r: UpdateReport| UpdateReport {
+        timings: Default::default(),
+        ..r
+    };
+    let ra = timeless(a.update(&b, 0.01).unwrap());
+    let rc = timeless(c.update(&b, 0.01).unwrap());
     assert_eq!(ra, rc);
     assert!(run(&a).policy_logits.equal(&run(&c).policy_logits));
 

@@ -84,6 +84,7 @@ fn chain_message(err: &anyhow::Error) -> String {
 
 fn main() -> ExitCode {
     ensure_passive_openmp();
+    agent::retain_freed_memory();
     let cli = Cli::parse();
     tracing_subscriber::fmt()
         .with_env_filter(

@@ -8,7 +8,7 @@ use serde::Serialize;
 
 use crate::config::ExperimentConfig;
 use crate::error::TrainError;
-use crate::run::{train, TrainOptions};
+use crate::run::{train, PhaseTimes, TrainOptions};
 use crate::signal::StopFlag;
 
 /// Result of one benchmark run.
@@ -42,6 +42,45 @@ pub struct BenchReport {
     pub mean_wait_s: f64,
     /// Mean policy lag in updates.
     pub mean_policy_lag: f64,
+    /// Mean seconds per update of each phase of the learner loop.
+    pub phases: PhaseTimes,
+    /// Busy fraction of each core over the window (`/proc/stat`: everything but idle and
+    /// iowait), whoever used it; empty where `/proc/stat` is unreadable.
+    pub core_busy: Vec<f64>,
+    /// CPU seconds of this process (every thread, user + system) per wall second: how many
+    /// cores the run kept busy.
+    pub process_cores: f64,
+}
+
+/// Per-core (busy, total) jiffies from `/proc/stat`.
+fn core_jiffies() -> Vec<(u64, u64)> {
+    let Ok(text) = std::fs::read_to_string("/proc/stat") else {
+        return Vec::new();
+    };
+    text.lines()
+        .filter(|l| l.starts_with("cpu") && l.as_bytes().get(3).is_some_and(u8::is_ascii_digit))
+        .map(|l| {
+            let v: Vec<u64> = l
+                .split_whitespace()
+                .skip(1)
+                .filter_map(|x| x.parse().ok())
+                .collect();
+            let total: u64 = v.iter().take(8).sum();
+            let idle = v.get(3).copied().unwrap_or(0) + v.get(4).copied().unwrap_or(0);
+            (total - idle, total)
+        })
+        .collect()
+}
+
+/// CPU seconds this process has used (all threads, user + system).
+fn process_cpu_s() -> f64 {
+    // SAFETY: getrusage fills the struct we own.
+    let mut ru: libc::rusage = unsafe { std::mem::zeroed() };
+    if unsafe { libc::getrusage(libc::RUSAGE_SELF, &mut ru) } != 0 {
+        return f64::NAN;
+    }
+    let tv = |t: libc::timeval| t.tv_sec as f64 + t.tv_usec as f64 * 1e-6;
+    tv(ru.ru_utime) + tv(ru.ru_stime)
 }
 
 /// Trains `config` for `seconds` of wall time (no checkpoints) and reports the throughput.
@@ -64,7 +103,15 @@ pub fn bench_train(
     opts.checkpoints = false;
     opts.wall_limit = Some(Duration::from_secs_f64(seconds));
     opts.stop = stop;
+    let (jiffies0, cpu0, clock) = (core_jiffies(), process_cpu_s(), std::time::Instant::now());
     let outcome = train(opts);
+    let (jiffies1, cpu1) = (core_jiffies(), process_cpu_s());
+    let window_s = clock.elapsed().as_secs_f64();
+    let core_busy = jiffies0
+        .iter()
+        .zip(&jiffies1)
+        .map(|(a, b)| (b.0 - a.0) as f64 / (b.1 - a.1).max(1) as f64)
+        .collect();
     let _ = std::fs::remove_dir_all(&scratch);
     let o = outcome?;
     Ok(BenchReport {
@@ -82,6 +129,9 @@ pub fn bench_train(
         mean_update_s: o.mean_update_s,
         mean_wait_s: o.mean_wait_s,
         mean_policy_lag: o.mean_policy_lag,
+        phases: o.mean_phases,
+        core_busy,
+        process_cores: (cpu1 - cpu0) / window_s.max(1e-9),
     })
 }
 

@@ -179,9 +179,9 @@ pub struct Threads {
     pub env: usize,
     /// libtorch intra-op threads of the inference loop; default 1 (see docs/PERFORMANCE.md).
     pub inference: usize,
-    /// libtorch intra-op threads of the learner; default 1: the learner runs beside the actors
-    /// on 2 cores, and a second OpenMP thread spin-waits for a busy core (docs/PERFORMANCE.md;
-    /// 2 pays off with passive OpenMP waiting, which the `impala-lm` binary sets itself).
+    /// libtorch intra-op threads of the learner; default: every core of the machine. With
+    /// passive OpenMP waiting (the `impala-lm` binary sets it) the learner takes the cores the
+    /// actors leave idle (2 cores: 1.25× the frames/s of 1 thread, docs/PERFORMANCE.md).
     pub learner: usize,
     /// Actor groups: each group owns `actors / groups` worlds and its own inference loop, so one
     /// group can step while another infers; default 1 (one forward pass over all actors; the
@@ -196,7 +196,9 @@ impl Default for Threads {
         Threads {
             env: 2,
             inference: 1,
-            learner: 1,
+            learner: std::thread::available_parallelism()
+                .map_or(1, |n| n.get())
+                .min(256),
             actor_groups: 1,
             queue_capacity: 0,
         }

@@ -82,6 +82,13 @@ fn a_tiny_run_writes_the_run_directory_contract() {
             "perf/fps",
             "perf/policy_lag",
             "perf/queue_fill",
+            "perf/wait_s",
+            "perf/batch_s",
+            "perf/forward_s",
+            "perf/backward_s",
+            "perf/optimiser_s",
+            "perf/publish_s",
+            "perf/log_s",
         ] {
             assert!(
                 l.get(key).is_some_and(|v| v.is_number()),
@@ -89,6 +96,27 @@ fn a_tiny_run_writes_the_run_directory_contract() {
             );
         }
     }
+    // The phases of an update are measured inside it: batch + learner phases ≤ update time.
+    for l in &lines {
+        let get = |k: &str| l[k].as_f64().unwrap();
+        let inside = ["batch", "forward", "diagnostics", "backward", "optimiser"]
+            .iter()
+            .map(|p| get(&format!("perf/{p}_s")))
+            .sum::<f64>();
+        assert!(
+            get("perf/forward_s") > 0.0 && get("perf/backward_s") > 0.0,
+            "{l}"
+        );
+        assert!(
+            inside <= get("perf/update_s") + 1e-6,
+            "phases {inside} > update {l}"
+        );
+    }
+    let m = outcome.mean_phases;
+    assert!(
+        m.forward_s > 0.0 && m.backward_s > 0.0 && m.wait_s >= 0.0,
+        "{m:?}"
+    );
     // The learning rate anneals linearly to 0 over the run: lr at frames 0, 40, 80 of 120.
     let lrs: Vec<f64> = lines
         .iter()

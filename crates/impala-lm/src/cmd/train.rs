@@ -315,6 +315,24 @@ pub fn bench(args: BenchTrainArgs) -> anyhow::Result<()> {
                         r.mean_wait_s,
                         r.mean_policy_lag
                     );
+                    let phases: Vec<String> = r
+                        .phases
+                        .named()
+                        .iter()
+                        .map(|(name, s)| format!("{name} {s:.3}"))
+                        .collect();
+                    println!("    per update, s: {}", phases.join(" | "));
+                    let busy: Vec<String> = r
+                        .core_busy
+                        .iter()
+                        .enumerate()
+                        .map(|(i, b)| format!("core {i} {:.0} %", 100.0 * b))
+                        .collect();
+                    println!(
+                        "    CPU: {} busy; this process {:.2} cores",
+                        busy.join(", "),
+                        r.process_cores
+                    );
                 }
                 if stop.is_set() {
                     return Ok(());
