@@ -278,6 +278,8 @@ pub struct Learner {
     betas: Vec<(AuxTerm, Tensor)>,
     opt: RmsProp,
     updates: u64,
+    /// Fault injection: the next updates' gradients get a NaN after the backward pass.
+    gradient_fault: bool,
 }
 
 fn val(t: &Tensor) -> f64 {
@@ -350,7 +352,15 @@ impl Learner {
             betas,
             opt,
             updates: 0,
+            gradient_fault: false,
         })
+    }
+
+    /// Fault injection for reliability tests: while `on`, every update's gradient gets a NaN
+    /// after its (finite) loss was backpropagated, so the update must be refused.
+    #[doc(hidden)]
+    pub fn set_gradient_fault(&mut self, on: bool) {
+        self.gradient_fault = on;
     }
 
     /// The network being trained.
@@ -659,6 +669,11 @@ impl Learner {
             .map(|p| p.grad())
             .filter(|g| g.defined())
             .collect();
+        if self.gradient_fault {
+            if let Some(g) = grads.first() {
+                let _ = g.view([-1]).get(0).fill_(f64::NAN);
+            }
+        }
         let sq: Vec<Tensor> = grads
             .iter()
             .map(|g| g.to_kind(Kind::Double).square().sum(Kind::Double))

@@ -580,6 +580,34 @@ fn checkpoint_round_trip_is_bit_exact_and_corruption_is_an_error() {
 }
 
 #[test]
+fn non_finite_gradient_with_a_finite_loss_skips_the_update() {
+    let _rng = exclusive();
+    let cfg = tiny_cfg(AuxSet::all(), Weighting::Learned);
+    tch::manual_seed(1);
+    let mut l = Learner::new(&cfg, Device::Cpu).unwrap();
+    let b = batch(&cfg, 2, l.network());
+    let before: Vec<Tensor> = l
+        .network()
+        .parameters()
+        .iter()
+        .map(|(_, t)| t.detach().copy())
+        .collect();
+    l.set_gradient_fault(true);
+    let e = l.update(&b, 0.01).unwrap_err();
+    assert!(
+        matches!(&e, AgentError::NonFinite { what, .. } if what == "gradient norm"),
+        "{e}"
+    );
+    assert_eq!(l.updates(), 0);
+    for ((_, p), q) in l.network().parameters().iter().zip(&before) {
+        assert!(p.equal(q));
+    }
+    // Without the fault the same batch updates normally.
+    l.set_gradient_fault(false);
+    assert_eq!(l.update(&b, 0.01).unwrap().updates, 1);
+}
+
+#[test]
 fn non_finite_loss_skips_the_update() {
     let _rng = exclusive();
     let cfg = tiny_cfg(AuxSet::all(), Weighting::Learned);

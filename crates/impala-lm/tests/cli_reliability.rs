@@ -385,15 +385,17 @@ fn a_full_disk_names_the_file_keeps_the_previous_checkpoint_and_stops_cleanly() 
     assert_eq!(assert_contiguous(&out), 4);
 }
 
-#[test]
-fn nan_losses_are_skipped_counted_and_stop_the_run_keeping_the_last_good_checkpoint() {
+/// A run whose updates turn non-finite from update 2 on (`fault`: the hidden flag that does
+/// it): each is skipped and counted, the third in a row stops the run with exit 2 and the
+/// newest checkpoint is the last good one, from which `--resume` continues.
+fn non_finite_updates_stop_the_run(fault: &str, what: &str) {
     let dir = tempfile::tempdir().unwrap();
     let out = dir.path().join("run");
     let o = bin()
         .arg("train")
         .args(TINY)
         .args(EVERY_UPDATE)
-        .args(["--fault-nan-after", "2", "--set", "max_bad_updates=3"])
+        .args([fault, "2", "--set", "max_bad_updates=3"])
         .args(["--frames", "1e9", "--out"])
         .arg(&out)
         .output()
@@ -401,7 +403,8 @@ fn nan_losses_are_skipped_counted_and_stop_the_run_keeping_the_last_good_checkpo
     let err = String::from_utf8_lossy(&o.stderr);
     assert_eq!(o.status.code(), Some(2), "{err}");
     assert_eq!(
-        err.matches("skipped update 2: non-finite").count(),
+        err.matches(&format!("skipped update 2: non-finite {what}"))
+            .count(),
         3,
         "{err}"
     );
@@ -431,6 +434,16 @@ fn nan_losses_are_skipped_counted_and_stop_the_run_keeping_the_last_good_checkpo
     );
     assert_eq!(summary(&out)["skipped_updates"], 0);
     assert_eq!(assert_contiguous(&out), 3);
+}
+
+#[test]
+fn nan_losses_are_skipped_counted_and_stop_the_run_keeping_the_last_good_checkpoint() {
+    non_finite_updates_stop_the_run("--fault-nan-after", "total loss");
+}
+
+#[test]
+fn nan_gradients_of_finite_losses_are_skipped_and_stop_the_run_the_same_way() {
+    non_finite_updates_stop_the_run("--fault-nan-grad-after", "gradient norm");
 }
 
 #[test]

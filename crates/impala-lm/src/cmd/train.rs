@@ -118,6 +118,10 @@ pub struct TrainArgs {
     /// rewards, so each update's loss is non-finite (see docs/RELIABILITY.md).
     #[arg(long, hide = true, value_name = "N")]
     pub fault_nan_after: Option<u64>,
+    /// Fault injection: after N good updates every update's gradient gets a NaN while its loss
+    /// stays finite.
+    #[arg(long, hide = true, value_name = "N")]
+    pub fault_nan_grad_after: Option<u64>,
 }
 
 /// Builds the experiment config of `train`.
@@ -170,6 +174,7 @@ pub fn run(args: TrainArgs) -> anyhow::Result<()> {
     opts.progress = !args.no_progress;
     opts.stop = stop;
     opts.poison_after = args.fault_nan_after;
+    opts.poison_gradients_after = args.fault_nan_grad_after;
     let outcome = train(opts).with_context(|| format!("training into {}", out.display()))?;
     let s = &outcome.summary;
     let ret = s

@@ -223,6 +223,7 @@ impl<'a> LearnerLoop<'a> {
         let batch_s = t0.elapsed().as_secs_f64();
         let every = cfg.hyper.diagnostics_every;
         let diagnose = every > 0 && steps % every == 0;
+        learner.set_gradient_fault(self.opts.poison_gradients_after.is_some_and(|n| steps >= n));
         let result = learner.update_diagnosed(&tensors, lr, diagnose);
         drop(tensors);
         let dt = t0.elapsed().as_secs_f64();

@@ -47,6 +47,9 @@ pub struct TrainOptions {
     /// Test hook: after this many good updates every batch gets NaN rewards (exercises the
     /// NaN/inf quarantine).
     pub poison_after: Option<u64>,
+    /// Test hook: after this many good updates every update's gradient gets a NaN while its
+    /// loss stays finite.
+    pub poison_gradients_after: Option<u64>,
 }
 
 impl TrainOptions {
@@ -62,6 +65,7 @@ impl TrainOptions {
             stop: StopFlag::new(),
             panic_actor_after: None,
             poison_after: None,
+            poison_gradients_after: None,
         }
     }
 }
