@@ -579,29 +579,41 @@ fn checkpoint_round_trip_is_bit_exact_and_corruption_is_an_error() {
     assert!(e.to_string().contains("different configuration"), "{e}");
 }
 
-#[test]
-fn non_finite_gradient_with_a_finite_loss_skips_the_update() {
-    let _rng = exclusive();
+/// A learner on the tiny network with every auxiliary term, and a batch for it.
+fn tiny_learner_all_aux() -> (Learner, Batch) {
     let cfg = tiny_cfg(AuxSet::all(), Weighting::Learned);
     tch::manual_seed(1);
-    let mut l = Learner::new(&cfg, Device::Cpu).unwrap();
+    let l = Learner::new(&cfg, Device::Cpu).unwrap();
     let b = batch(&cfg, 2, l.network());
+    (l, b)
+}
+
+/// Runs an update that must be refused; checks that no parameter moved and returns the error.
+fn refused_update(l: &mut Learner, b: &Batch) -> AgentError {
     let before: Vec<Tensor> = l
         .network()
         .parameters()
         .iter()
         .map(|(_, t)| t.detach().copy())
         .collect();
-    l.set_gradient_fault(true);
-    let e = l.update(&b, 0.01).unwrap_err();
-    assert!(
-        matches!(&e, AgentError::NonFinite { what, .. } if what == "gradient norm"),
-        "{e}"
-    );
+    let e = l.update(b, 0.01).unwrap_err();
     assert_eq!(l.updates(), 0);
     for ((_, p), q) in l.network().parameters().iter().zip(&before) {
         assert!(p.equal(q));
     }
+    e
+}
+
+#[test]
+fn non_finite_gradient_with_a_finite_loss_skips_the_update() {
+    let _rng = exclusive();
+    let (mut l, b) = tiny_learner_all_aux();
+    l.set_gradient_fault(true);
+    let e = refused_update(&mut l, &b);
+    assert!(
+        matches!(&e, AgentError::NonFinite { what, .. } if what == "gradient norm"),
+        "{e}"
+    );
     // Without the fault the same batch updates normally.
     l.set_gradient_fault(false);
     assert_eq!(l.update(&b, 0.01).unwrap().updates, 1);
@@ -610,23 +622,13 @@ fn non_finite_gradient_with_a_finite_loss_skips_the_update() {
 #[test]
 fn non_finite_loss_skips_the_update() {
     let _rng = exclusive();
-    let cfg = tiny_cfg(AuxSet::all(), Weighting::Learned);
-    tch::manual_seed(1);
-    let mut l = Learner::new(&cfg, Device::Cpu).unwrap();
-    let mut b = batch(&cfg, 2, l.network());
+    let (mut l, mut b) = tiny_learner_all_aux();
     let _ = b.positions.as_mut().unwrap().get(1).get(1).fill_(f64::NAN);
-    let before: Vec<Tensor> = l
-        .network()
-        .parameters()
-        .iter()
-        .map(|(_, t)| t.detach().copy())
-        .collect();
-    let e = l.update(&b, 0.01).unwrap_err();
-    assert!(matches!(e, AgentError::NonFinite { .. }), "{e}");
-    for ((_, p), q) in l.network().parameters().iter().zip(&before) {
-        assert!(p.equal(q));
-    }
-    assert_eq!(l.updates(), 0);
+    let e = refused_update(&mut l, &b);
+    assert!(
+        matches!(&e, AgentError::NonFinite { what, .. } if what == "total loss"),
+        "{e}"
+    );
 }
 
 #[test]

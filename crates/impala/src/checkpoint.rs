@@ -65,6 +65,19 @@ pub struct Checkpoint {
     pub extra: std::collections::BTreeMap<String, String>,
 }
 
+/// Every tensor of a parsed safetensors file, copied out.
+pub(crate) fn tensor_records(st: &safetensors::SafeTensors) -> Vec<TensorRecord> {
+    st.tensors()
+        .into_iter()
+        .map(|(name, v)| TensorRecord {
+            name,
+            dtype: v.dtype(),
+            shape: v.shape().to_vec(),
+            data: v.data().to_vec(),
+        })
+        .collect()
+}
+
 fn crc_of(tensors: &[TensorRecord]) -> u32 {
     let mut sorted: Vec<&TensorRecord> = tensors.iter().collect();
     sorted.sort_by(|a, b| a.name.cmp(&b.name));
@@ -115,16 +128,7 @@ impl Checkpoint {
                 meta.format
             ));
         }
-        let tensors: Vec<TensorRecord> = st
-            .tensors()
-            .into_iter()
-            .map(|(name, v)| TensorRecord {
-                name,
-                dtype: v.dtype(),
-                shape: v.shape().to_vec(),
-                data: v.data().to_vec(),
-            })
-            .collect();
+        let tensors = tensor_records(&st);
         let want: u32 = info
             .get(CRC_KEY)
             .and_then(|c| c.parse().ok())

@@ -5,7 +5,7 @@
 use std::path::PathBuf;
 
 use super::prepare::Position;
-use crate::checkpoint::{Checkpoint, CheckpointDir, CheckpointMeta, TensorRecord, FORMAT_VERSION};
+use crate::checkpoint::{Checkpoint, CheckpointDir, CheckpointMeta, FORMAT_VERSION};
 use crate::config::ExperimentConfig;
 use crate::error::{CheckpointError, TrainError};
 
@@ -107,16 +107,7 @@ pub(super) fn save_checkpoint(
         .unwrap_or_default()
         .into_iter()
         .collect();
-    let tensors = st
-        .tensors()
-        .into_iter()
-        .map(|(name, v)| TensorRecord {
-            name,
-            dtype: v.dtype(),
-            shape: v.shape().to_vec(),
-            data: v.data().to_vec(),
-        })
-        .collect();
+    let tensors = crate::checkpoint::tensor_records(&st);
     Ok(dir.save(&Checkpoint {
         meta,
         tensors,
