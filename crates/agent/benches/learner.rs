@@ -4,7 +4,9 @@
 //! `AGENT_BENCH_DEVICE=cuda` to time on a GPU; `AGENT_BENCH_UPDATES`, default 3;
 //! `AGENT_BENCH_LAYOUTS=bf16` to time only matching layouts; `AGENT_BENCH_BREAKDOWN=1` for the
 //! encoder / unroll / backward split; `AGENT_BENCH_RETAIN_MEMORY=0` for glibc's default of
-//! unmapping freed blocks, the behaviour before `agent::retain_freed_memory`).
+//! unmapping freed blocks, the behaviour before `agent::retain_freed_memory`;
+//! `AGENT_BENCH_CHECKSUM=1` prints each update's losses and a parameter checksum instead of
+//! timings: with 1 thread they must not depend on `AGENT_BENCH_RETAIN_MEMORY`).
 
 use std::time::Instant;
 
@@ -79,6 +81,26 @@ fn seeded_learner(
     let learner = Learner::new(&cfg, device)?;
     let b = batch(&cfg, &learner, device);
     Ok((learner, b))
+}
+
+/// Losses, gradient norm and Σ|parameters| after each of `updates` bf16 channels-last updates
+/// on the bench's fixed batch (AGENT_BENCH_CHECKSUM=1): equal output = equal arithmetic.
+fn checksum(device: Device, updates: usize) -> Result<(), agent::AgentError> {
+    let (mut learner, b) = seeded_learner(true, true, device)?;
+    for i in 0..updates {
+        let r = learner.update(&b, 0.00048)?;
+        let sum: f64 = learner
+            .network()
+            .parameters()
+            .iter()
+            .map(|(_, p)| f64::try_from(p.abs().sum(Kind::Double)).unwrap_or(f64::NAN))
+            .sum();
+        println!(
+            "update {i}: total {:.9} policy {:.9} grad_norm {:.9} |params| {sum:.9}",
+            r.total_loss, r.policy_loss, r.grad_norm
+        );
+    }
+    Ok(())
 }
 
 /// Where a learner step's time goes, per layout (AGENT_BENCH_BREAKDOWN=1): encoder forward,
@@ -156,6 +178,9 @@ fn main() -> Result<(), agent::AgentError> {
     set_torch_threads(threads);
     if std::env::var("AGENT_BENCH_BREAKDOWN").is_ok() {
         return breakdown(device, updates);
+    }
+    if std::env::var("AGENT_BENCH_CHECKSUM").is_ok() {
+        return checksum(device, updates);
     }
     println!("agent learner bench: device {device:?}, {threads} torch threads, batch {B}×{T1}, {updates} timed updates, freed memory retained: {retain}");
     let vs = tch::nn::VarStore::new(Device::Cpu);

@@ -456,19 +456,22 @@ fn train_alone(term: &str) -> (f64, f64) {
     (first, last)
 }
 
+/// Every loss term, in the learner's order.
+const EVERY_TERM: [&str; 8] = [
+    "policy",
+    "baseline",
+    "entropy",
+    "position",
+    "yaw",
+    "consistency",
+    "map",
+    "reward",
+];
+
 #[test]
 fn each_loss_decreases_when_trained_alone() {
     let _rng = exclusive();
-    for term in [
-        "policy",
-        "baseline",
-        "entropy",
-        "position",
-        "yaw",
-        "consistency",
-        "map",
-        "reward",
-    ] {
+    for term in EVERY_TERM {
         let (first, last) = train_alone(term);
         assert!(last < first, "{term}: {first} → {last}");
     }
@@ -955,19 +958,7 @@ fn diagnosed_update_reports_each_terms_encoder_gradient() {
         .iter()
         .map(|(n, _)| n.as_str())
         .collect();
-    assert_eq!(
-        names,
-        [
-            "policy",
-            "baseline",
-            "entropy",
-            "position",
-            "yaw",
-            "consistency",
-            "map",
-            "reward"
-        ]
-    );
+    assert_eq!(names, EVERY_TERM);
     assert!(r
         .encoder_grad_norms
         .iter()

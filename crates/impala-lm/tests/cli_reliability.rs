@@ -269,24 +269,22 @@ fn a_damaged_newest_checkpoint_is_skipped_by_train_resume() {
     assert_eq!(assert_contiguous(&out), 3);
 }
 
+/// `eval --task smoke --runs 1 --episodes 1 --checkpoint CHECKPOINT`, not yet run.
+fn eval_one_episode(checkpoint: &Path) -> Command {
+    let mut c = bin();
+    c.args(["eval", "--task", "smoke", "--runs", "1", "--episodes", "1"])
+        .arg("--checkpoint")
+        .arg(checkpoint);
+    c
+}
+
 #[test]
 fn a_damaged_newest_checkpoint_is_skipped_by_eval_of_the_run_directory() {
     let dir = tempfile::tempdir().unwrap();
     let out = dir.path().join("run");
     run_with_damaged_newest(&out);
     let file = dir.path().join("eval.json");
-    let o = bin()
-        .args([
-            "eval",
-            "--task",
-            "smoke",
-            "--runs",
-            "1",
-            "--episodes",
-            "1",
-            "--checkpoint",
-        ])
-        .arg(&out)
+    let o = eval_one_episode(&out)
         .arg("--out")
         .arg(&file)
         .output()
@@ -307,18 +305,7 @@ fn a_damaged_newest_checkpoint_is_skipped_by_eval_of_the_run_directory() {
         "{eval}"
     );
     // A damaged file named directly is refused, with its name.
-    let o = bin()
-        .args([
-            "eval",
-            "--task",
-            "smoke",
-            "--runs",
-            "1",
-            "--episodes",
-            "1",
-            "--checkpoint",
-        ])
-        .arg(out.join("checkpoints").join(ckpt_name(64)))
+    let o = eval_one_episode(&out.join("checkpoints").join(ckpt_name(64)))
         .output()
         .unwrap();
     let err = String::from_utf8_lossy(&o.stderr);
