@@ -242,6 +242,10 @@ pub struct AgentConfig {
     /// Run the encoder's convolutions and linear layer in bfloat16 (LSTMs, heads, losses and
     /// the optimiser stay in the parameter precision).
     pub bf16: bool,
+    /// Initial bias of the position head's three ReLU outputs (in position units, game
+    /// units / 100). Default 1: every output starts active. 0 is the Sonnet init, under which an
+    /// output whose pre-activation starts negative for all inputs stays dead (docs/RESULTS.md).
+    pub position_bias: f64,
     /// Layer widths (Appendix A by default).
     pub sizes: NetSizes,
 }
@@ -274,6 +278,7 @@ impl Default for AgentConfig {
             sum_losses: true,
             channels_last: false,
             bf16: false,
+            position_bias: 1.0,
             sizes: NetSizes::default(),
         }
     }
@@ -319,6 +324,12 @@ impl AgentConfig {
             finite_nonneg(self.baseline_cost),
             "baseline_cost",
             self.baseline_cost,
+            "finite, >= 0",
+        )?;
+        check(
+            finite_nonneg(self.position_bias),
+            "position_bias",
+            self.position_bias,
             "finite, >= 0",
         )?;
         check(

@@ -49,6 +49,21 @@ impl Linear {
         Linear { weight, bias }
     }
 
+    /// As [`Linear::new`], with every bias starting at `bias` instead of 0.
+    fn with_bias(
+        path: nn::Path,
+        in_dim: i64,
+        out_dim: i64,
+        bias: f64,
+        reg: &mut Vec<(String, Tensor)>,
+    ) -> Linear {
+        let layer = Linear::new(path, in_dim, out_dim, reg);
+        tch::no_grad(|| {
+            let _ = layer.bias.shallow_clone().fill_(bias);
+        });
+        layer
+    }
+
     fn forward(&self, x: &Tensor) -> Tensor {
         x.linear(&self.weight, Some(&self.bias))
     }
@@ -450,7 +465,15 @@ impl Network {
                     s.position_hidden,
                     &mut reg,
                 ),
-                position_out: Linear::new(&p / "position" / "out", s.position_hidden, 3, &mut reg),
+                // A positive bias keeps each ReLU output alive at the start: with a zero bias an
+                // output whose pre-activation starts negative for every input never learns.
+                position_out: Linear::with_bias(
+                    &p / "position" / "out",
+                    s.position_hidden,
+                    3,
+                    cfg.position_bias,
+                    &mut reg,
+                ),
                 yaw: Linear::new(&p / "yaw", s.pose_hidden, yaw_bins, &mut reg),
                 reward_hidden: Linear::new(
                     &p / "reward" / "hidden",

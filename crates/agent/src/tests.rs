@@ -967,3 +967,41 @@ fn diagnosed_update_reports_each_terms_encoder_gradient() {
     assert!((r.total_loss - plain.total_loss).abs() < 1e-9);
     assert!(r.explained_variance.is_finite() && r.mean_abs_advantage > 0.0);
 }
+
+/// Appendix A sizes on small frames, float, built from torch seed `seed`.
+fn position_outputs(position_bias: f64, seed: i64) -> Tensor {
+    let cfg = AgentConfig {
+        position_bias,
+        obs_height: 12,
+        obs_width: 16,
+        ..AgentConfig::default()
+    };
+    tch::manual_seed(seed);
+    let vs = nn::VarStore::new(Device::Cpu);
+    let net = Network::new(&vs.root(), &cfg).unwrap();
+    let b = batch(&cfg, seed + 100, &net);
+    let out = net
+        .unroll(&b.obs, &b.actions, &b.rewards, &b.dones, &b.initial_state)
+        .unwrap();
+    out.position.unwrap().reshape([-1, 3]) // [T1·B, 3]
+}
+
+/// Outputs (of 3) that are 0 for every sample: a ReLU that gets no gradient.
+fn dead_position_outputs(position: &Tensor) -> i64 {
+    i64::try_from(position.amax([0], false).le(0.0).sum(Kind::Int64)).unwrap()
+}
+
+#[test]
+fn position_head_outputs_start_alive() {
+    let _rng = exclusive();
+    let dead_with_zero_bias: i64 = (0..8)
+        .map(|seed| dead_position_outputs(&position_outputs(0.0, seed)))
+        .sum();
+    // The failure the positive bias prevents (seen in a 10^7-frame run: the y output dead).
+    assert!(dead_with_zero_bias > 0, "zero-bias init never started a dead output");
+    for seed in 0..8 {
+        let p = position_outputs(AgentConfig::default().position_bias, seed);
+        assert_eq!(dead_position_outputs(&p), 0, "seed {seed}");
+        assert!(value(&p.min()) > 0.5, "seed {seed}: {}", value(&p.min()));
+    }
+}

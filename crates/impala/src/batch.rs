@@ -53,6 +53,7 @@ pub fn agent_config(
         rmsprop_momentum: h.rmsprop_momentum,
         channels_last: cfg.net.channels_last,
         bf16: cfg.net.bf16,
+        position_bias: cfg.net.position_bias,
         sizes: match cfg.net.size {
             NetSize::Thesis => NetSizes::default(),
             NetSize::Tiny => tiny_sizes(),

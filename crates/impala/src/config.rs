@@ -229,6 +229,9 @@ pub struct Net {
     /// every learning result in docs/RESULTS.md used it), off elsewhere, where oneDNN would
     /// emulate it slowly. The resolved value is written to the run's config.toml.
     pub bf16: bool,
+    /// Initial bias of the position head's ReLU outputs; default 1 (0: every bias at zero, the
+    /// runs before Dec 15 2026, where an output could start dead, docs/RESULTS.md).
+    pub position_bias: f64,
 }
 
 impl Default for Net {
@@ -237,6 +240,7 @@ impl Default for Net {
             size: NetSize::Thesis,
             channels_last: true,
             bf16: native_bf16(),
+            position_bias: 1.0,
         }
     }
 }
@@ -352,6 +356,7 @@ pub const FIELDS: &[(&str, &str)] = &[
     ("net.size", "thesis | tiny"),
     ("net.channels_last", "true | false"),
     ("net.bf16", "true | false"),
+    ("net.position_bias", "0 <= x <= 100"),
 ];
 
 impl ExperimentConfig {
@@ -447,6 +452,7 @@ impl ExperimentConfig {
         if !(0.0..1.0).contains(&h.rmsprop_momentum) {
             return Err(invalid("hyper.rmsprop_momentum", h.rmsprop_momentum));
         }
+        range_f("net.position_bias", self.net.position_bias, 0.0, true, 100.0)?;
         range_u("threads.env", t.env as u64, 1, 256)?;
         range_u("threads.inference", t.inference as u64, 1, 256)?;
         range_u("threads.learner", t.learner as u64, 1, 256)?;
