@@ -222,7 +222,7 @@ impl<'a> LearnerLoop<'a> {
         self.marginals.add(&tensors);
         let batch_s = t0.elapsed().as_secs_f64();
         let every = cfg.hyper.diagnostics_every;
-        let diagnose = every > 0 && steps % every == 0;
+        let diagnose = every > 0 && steps.is_multiple_of(every);
         learner.set_gradient_fault(self.opts.poison_gradients_after.is_some_and(|n| steps >= n));
         let result = learner.update_diagnosed(&tensors, lr, diagnose);
         drop(tensors);
