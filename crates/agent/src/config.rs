@@ -200,6 +200,10 @@ pub struct AgentConfig {
     pub learn_alpha: bool,
     /// Learning rate of α and β_i as a multiple of the network's (annealed together); default 1.
     pub loss_weights_lr_scale: f64,
+    /// Learning rate of the value head (`heads.baseline.*`) as a multiple of the network's;
+    /// default 1 (the thesis). Its RMSProp steps are ≈ lr whatever λ_V, so only this moves it
+    /// faster.
+    pub baseline_lr_scale: f64,
     /// Number of discrete actions (6, thesis Table 5-3).
     pub num_actions: i64,
     /// Observation height in pixels (72).
@@ -258,6 +262,7 @@ impl Default for AgentConfig {
             aux_scale: AuxScale::Mean,
             learn_alpha: true,
             loss_weights_lr_scale: 1.0,
+            baseline_lr_scale: 1.0,
             num_actions: 6,
             obs_height: 72,
             obs_width: 96,
@@ -390,6 +395,12 @@ impl AgentConfig {
             self.loss_weights_lr_scale.is_finite() && self.loss_weights_lr_scale >= 0.0,
             "loss_weights_lr_scale",
             self.loss_weights_lr_scale,
+            "finite, >= 0",
+        )?;
+        check(
+            self.baseline_lr_scale.is_finite() && self.baseline_lr_scale >= 0.0,
+            "baseline_lr_scale",
+            self.baseline_lr_scale,
             "finite, >= 0",
         )?;
         if let Some(c) = self.grad_clip_norm {

@@ -344,6 +344,7 @@ impl Learner {
             cfg.rmsprop_momentum,
         );
         opt.scale_lr("loss_weights.", cfg.loss_weights_lr_scale);
+        opt.scale_lr("heads.baseline.", cfg.baseline_lr_scale);
         Ok(Learner {
             cfg: cfg.clone(),
             vs,

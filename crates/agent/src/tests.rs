@@ -1005,3 +1005,43 @@ fn position_head_outputs_start_alive() {
         assert!(value(&p.min()) > 0.5, "seed {seed}: {}", value(&p.min()));
     }
 }
+
+/// Each parameter's change in one update at `baseline_lr_scale`, by name (f64, same batch).
+fn one_update_steps(baseline_lr_scale: f64) -> Vec<(String, Tensor)> {
+    let cfg = AgentConfig {
+        baseline_lr_scale,
+        ..tiny_cfg(AuxSet::all(), Weighting::Learned)
+    };
+    let mut learner = tiny_learner(&cfg, 6);
+    let b = batch(&cfg, 7, learner.network());
+    let before: Vec<(String, Tensor)> = learner
+        .network()
+        .parameters()
+        .iter()
+        .map(|(n, p)| (n.clone(), p.detach().copy()))
+        .collect();
+    learner.update(&b, 0.01).unwrap();
+    let after = learner.network().parameters();
+    before
+        .into_iter()
+        .zip(after)
+        .map(|((n, p0), (_, p1))| (n, p1.detach() - p0))
+        .collect()
+}
+
+#[test]
+fn baseline_lr_scale_multiplies_only_the_value_head_step() {
+    let _rng = exclusive();
+    let (plain, fast) = (one_update_steps(1.0), one_update_steps(10.0));
+    let mut value_params = 0;
+    for ((name, d1), (_, d10)) in plain.iter().zip(&fast) {
+        if name.starts_with("heads.baseline.") {
+            value_params += 1;
+            assert!(value(&d1.abs().max()) > 0.0, "{name} did not move");
+            assert!(max_abs_diff(&(d1 * 10.0), d10) < 1e-12, "{name}");
+        } else {
+            assert!(max_abs_diff(d1, d10) < 1e-15, "{name} changed with the value head's rate");
+        }
+    }
+    assert_eq!(value_params, 2, "heads.baseline.weight and .bias");
+}

@@ -137,6 +137,8 @@ pub struct Hyper {
     pub learn_alpha: bool,
     /// Learning rate of the loss weights α, β_i as a multiple of `learning_rate`; default 1.
     pub loss_weights_lr_scale: f64,
+    /// Learning rate of the value head as a multiple of `learning_rate`; default 1 (the thesis).
+    pub baseline_lr_scale: f64,
     /// Every this many updates, log each loss term's gradient norm on the shared encoder
     /// (one extra backward pass per term); 0 = never; default 100.
     pub diagnostics_every: u64,
@@ -164,6 +166,7 @@ impl Default for Hyper {
             aux_scale: AuxScale::Mean,
             learn_alpha: true,
             loss_weights_lr_scale: 1.0,
+            baseline_lr_scale: 1.0,
             diagnostics_every: 100,
             stagger_episodes: false,
         }
@@ -346,6 +349,7 @@ pub const FIELDS: &[(&str, &str)] = &[
     ("hyper.aux_scale", "mean | thesis | sum"),
     ("hyper.learn_alpha", "true | false"),
     ("hyper.loss_weights_lr_scale", "0 <= x <= 10000"),
+    ("hyper.baseline_lr_scale", "0 <= x <= 10000"),
     ("hyper.diagnostics_every", "0 (never) ..= 10^9 updates"),
     ("hyper.stagger_episodes", "true | false"),
     ("threads.env", "1 ..= 256"),
@@ -436,6 +440,13 @@ impl ExperimentConfig {
         range_f(
             "hyper.loss_weights_lr_scale",
             h.loss_weights_lr_scale,
+            0.0,
+            true,
+            10_000.0,
+        )?;
+        range_f(
+            "hyper.baseline_lr_scale",
+            h.baseline_lr_scale,
             0.0,
             true,
             10_000.0,
