@@ -139,6 +139,10 @@ pub struct Hyper {
     pub loss_weights_lr_scale: f64,
     /// Learning rate of the value head as a multiple of `learning_rate`; default 1 (the thesis).
     pub baseline_lr_scale: f64,
+    /// Frames over which the learning rate falls linearly to 0; 0 (default) = `total_frames`.
+    /// A shorter run with the schedule of a longer one (a screening run of 2·10^6 frames of a
+    /// 10^7-frame plan), or scalable_agent's 10^9 (lr almost constant).
+    pub lr_anneal_frames: u64,
     /// Every this many updates, log each loss term's gradient norm on the shared encoder
     /// (one extra backward pass per term); 0 = never; default 100.
     pub diagnostics_every: u64,
@@ -167,6 +171,7 @@ impl Default for Hyper {
             learn_alpha: true,
             loss_weights_lr_scale: 1.0,
             baseline_lr_scale: 1.0,
+            lr_anneal_frames: 0,
             diagnostics_every: 100,
             stagger_episodes: false,
         }
@@ -350,6 +355,7 @@ pub const FIELDS: &[(&str, &str)] = &[
     ("hyper.learn_alpha", "true | false"),
     ("hyper.loss_weights_lr_scale", "0 <= x <= 10000"),
     ("hyper.baseline_lr_scale", "0 <= x <= 10000"),
+    ("hyper.lr_anneal_frames", "0 (= total_frames) ..= 10^12"),
     ("hyper.diagnostics_every", "0 (never) ..= 10^9 updates"),
     ("hyper.stagger_episodes", "true | false"),
     ("threads.env", "1 ..= 256"),
@@ -451,6 +457,7 @@ impl ExperimentConfig {
             true,
             10_000.0,
         )?;
+        range_u("hyper.lr_anneal_frames", h.lr_anneal_frames, 0, 1_000_000_000_000)?;
         range_u(
             "hyper.diagnostics_every",
             h.diagnostics_every,
@@ -505,6 +512,16 @@ impl ExperimentConfig {
     /// Environment frames consumed by one learner update: B × T × action repeat (AGENT_SPEC §5.10).
     pub fn frames_per_update(&self) -> u64 {
         (self.hyper.batch_size * self.hyper.unroll_length * self.hyper.action_repeat) as u64
+    }
+
+    /// The learning rate after `frames` frames: linear from `hyper.learning_rate` to 0 over
+    /// `hyper.lr_anneal_frames` (or `total_frames`).
+    pub fn learning_rate_at(&self, frames: u64) -> f64 {
+        let horizon = match self.hyper.lr_anneal_frames {
+            0 => self.total_frames,
+            n => n,
+        };
+        agent::lr_at(frames, horizon, self.hyper.learning_rate)
     }
 
     /// Capacity of the trajectory queue.
@@ -611,6 +628,7 @@ fn parse_value(key: &str, raw: &str) -> toml::Value {
         "hyper.unroll_length",
         "hyper.action_repeat",
         "hyper.diagnostics_every",
+        "hyper.lr_anneal_frames",
         "threads.env",
         "threads.inference",
         "threads.learner",
@@ -748,6 +766,28 @@ mod tests {
                 "{key}={value}: {err}"
             );
         }
+    }
+
+    #[test]
+    fn learning_rate_anneals_over_total_frames_or_its_own_horizon() {
+        let plain = ExperimentConfig::load(None, &set(&[("total_frames", "2000000")])).unwrap();
+        assert_eq!(plain.learning_rate_at(0), 0.00048);
+        assert_eq!(plain.learning_rate_at(2_000_000), 0.0);
+        let screen = ExperimentConfig::load(
+            None,
+            &set(&[
+                ("total_frames", "2000000"),
+                ("hyper.lr_anneal_frames", "10000000"),
+            ]),
+        )
+        .unwrap();
+        // The first 2·10^6 frames of a 10^7-frame schedule: 0.8 of the rate at the end.
+        assert!((screen.learning_rate_at(2_000_000) - 0.8 * 0.00048).abs() < 1e-15);
+        assert!(ExperimentConfig::load(
+            None,
+            &set(&[("hyper.lr_anneal_frames", "-1")])
+        )
+        .is_err());
     }
 
     #[test]

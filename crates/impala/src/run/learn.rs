@@ -212,7 +212,7 @@ impl<'a> LearnerLoop<'a> {
         let lag = lags.iter().sum::<u64>() as f64 / lags.len() as f64;
         let max_lag = lags.iter().copied().max().unwrap_or(0);
         let queue_fill = actors.trajectories.len() as f64 / actors.capacity as f64;
-        let lr = agent::lr_at(self.pos.frames, cfg.total_frames, cfg.hyper.learning_rate);
+        let lr = cfg.learning_rate_at(self.pos.frames);
 
         let t0 = Instant::now();
         let mut tensors = self.builder.build(batch, self.prep.device);
