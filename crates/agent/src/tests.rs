@@ -998,7 +998,10 @@ fn position_head_outputs_start_alive() {
         .map(|seed| dead_position_outputs(&position_outputs(0.0, seed)))
         .sum();
     // The failure the positive bias prevents (seen in a 10^7-frame run: the y output dead).
-    assert!(dead_with_zero_bias > 0, "zero-bias init never started a dead output");
+    assert!(
+        dead_with_zero_bias > 0,
+        "zero-bias init never started a dead output"
+    );
     for seed in 0..8 {
         let p = position_outputs(AgentConfig::default().position_bias, seed);
         assert_eq!(dead_position_outputs(&p), 0, "seed {seed}");
@@ -1040,7 +1043,10 @@ fn baseline_lr_scale_multiplies_only_the_value_head_step() {
             assert!(value(&d1.abs().max()) > 0.0, "{name} did not move");
             assert!(max_abs_diff(&(d1 * 10.0), d10) < 1e-12, "{name}");
         } else {
-            assert!(max_abs_diff(d1, d10) < 1e-15, "{name} changed with the value head's rate");
+            assert!(
+                max_abs_diff(d1, d10) < 1e-15,
+                "{name} changed with the value head's rate"
+            );
         }
     }
     assert_eq!(value_params, 2, "heads.baseline.weight and .bias");

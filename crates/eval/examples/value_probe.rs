@@ -49,15 +49,17 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let mut prev = vec![0i64; worlds];
     let mut first = vec![true; worlds];
     let mut actions = vec![0i64; worlds];
-    let (mut values, mut rewards) = (vec![vec![0f64; steps]; worlds], vec![vec![0f64; steps]; worlds]);
+    let (mut values, mut rewards) = (
+        vec![vec![0f64; steps]; worlds],
+        vec![vec![0f64; steps]; worlds],
+    );
     let mut features = Vec::with_capacity(steps); // [steps] of [worlds, core_hidden]
     for t in 0..steps {
         let obs = Tensor::from_slice(&buf.observations).view([worlds as i64, h, w, 3]);
         let rew = Tensor::from_slice(&buf.rewards);
         let done = Tensor::from_slice(&first);
-        let (out, next) = tch::no_grad(|| {
-            net.step(&obs, &Tensor::from_slice(&prev), &rew, &done, &state)
-        })?;
+        let (out, next) =
+            tch::no_grad(|| net.step(&obs, &Tensor::from_slice(&prev), &rew, &done, &state))?;
         state = next;
         features.push(state.core_h.to_kind(Kind::Double));
         let v: Vec<f64> = Vec::try_from(out.baseline.to_kind(Kind::Double))?;
@@ -79,7 +81,13 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
 fn probe(features: &Tensor, returns: &[f64]) {
     let (n, steps) = (features.size()[0], features.size()[1]);
     let g = Tensor::from_slice(returns).view([n, steps, 1]);
-    let x = Tensor::cat(&[features.shallow_clone(), features.ones_like().narrow(2, 0, 1)], 2);
+    let x = Tensor::cat(
+        &[
+            features.shallow_clone(),
+            features.ones_like().narrow(2, 0, 1),
+        ],
+        2,
+    );
     let half = n / 2;
     let flat = |t: &Tensor, a: i64, len: i64| t.narrow(0, a, len).reshape([len * steps, -1]);
     let (xf, gf) = (flat(&x, 0, half), flat(&g, 0, half));
@@ -122,7 +130,12 @@ fn report(values: &[Vec<f64>], rewards: &[Vec<f64>], discount: f64) -> Vec<f64> 
     };
     let res: Vec<f64> = gs.iter().zip(&vs).map(|(g, v)| g - v).collect();
     let (mv, mg) = (mean(&vs), mean(&gs));
-    let cov = vs.iter().zip(&gs).map(|(v, g)| (v - mv) * (g - mg)).sum::<f64>() / vs.len() as f64;
+    let cov = vs
+        .iter()
+        .zip(&gs)
+        .map(|(v, g)| (v - mv) * (g - mg))
+        .sum::<f64>()
+        / vs.len() as f64;
     println!(
         "{} steps: mean V {mv:.3}, mean G {mg:.3}, sd V {:.3}, sd G {:.3}, explained variance {:.3}, correlation {:.3}",
         vs.len(),
@@ -132,14 +145,32 @@ fn report(values: &[Vec<f64>], rewards: &[Vec<f64>], discount: f64) -> Vec<f64> 
         cov / (var(&vs) * var(&gs)).sqrt()
     );
     println!("steps to the next reward | samples | mean V | mean G");
-    for (lo, hi) in [(0, 4), (5, 19), (20, 49), (50, 99), (100, 299), (300, usize::MAX)] {
-        let idx: Vec<usize> = (0..gaps.len()).filter(|&i| gaps[i] >= lo && gaps[i] <= hi).collect();
+    for (lo, hi) in [
+        (0, 4),
+        (5, 19),
+        (20, 49),
+        (50, 99),
+        (100, 299),
+        (300, usize::MAX),
+    ] {
+        let idx: Vec<usize> = (0..gaps.len())
+            .filter(|&i| gaps[i] >= lo && gaps[i] <= hi)
+            .collect();
         if idx.is_empty() {
             continue;
         }
         let pick = |x: &[f64]| mean(&idx.iter().map(|&i| x[i]).collect::<Vec<_>>());
-        let label = if hi == usize::MAX { format!("{lo}+ or none") } else { format!("{lo}-{hi}") };
-        println!("{label} | {} | {:.3} | {:.3}", idx.len(), pick(&vs), pick(&gs));
+        let label = if hi == usize::MAX {
+            format!("{lo}+ or none")
+        } else {
+            format!("{lo}-{hi}")
+        };
+        println!(
+            "{label} | {} | {:.3} | {:.3}",
+            idx.len(),
+            pick(&vs),
+            pick(&gs)
+        );
     }
     gs
 }

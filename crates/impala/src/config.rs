@@ -457,7 +457,12 @@ impl ExperimentConfig {
             true,
             10_000.0,
         )?;
-        range_u("hyper.lr_anneal_frames", h.lr_anneal_frames, 0, 1_000_000_000_000)?;
+        range_u(
+            "hyper.lr_anneal_frames",
+            h.lr_anneal_frames,
+            0,
+            1_000_000_000_000,
+        )?;
         range_u(
             "hyper.diagnostics_every",
             h.diagnostics_every,
@@ -470,7 +475,13 @@ impl ExperimentConfig {
         if !(0.0..1.0).contains(&h.rmsprop_momentum) {
             return Err(invalid("hyper.rmsprop_momentum", h.rmsprop_momentum));
         }
-        range_f("net.position_bias", self.net.position_bias, 0.0, true, 100.0)?;
+        range_f(
+            "net.position_bias",
+            self.net.position_bias,
+            0.0,
+            true,
+            100.0,
+        )?;
         range_u("threads.env", t.env as u64, 1, 256)?;
         range_u("threads.inference", t.inference as u64, 1, 256)?;
         range_u("threads.learner", t.learner as u64, 1, 256)?;
@@ -783,11 +794,7 @@ mod tests {
         .unwrap();
         // The first 2·10^6 frames of a 10^7-frame schedule: 0.8 of the rate at the end.
         assert!((screen.learning_rate_at(2_000_000) - 0.8 * 0.00048).abs() < 1e-15);
-        assert!(ExperimentConfig::load(
-            None,
-            &set(&[("hyper.lr_anneal_frames", "-1")])
-        )
-        .is_err());
+        assert!(ExperimentConfig::load(None, &set(&[("hyper.lr_anneal_frames", "-1")])).is_err());
     }
 
     #[test]
