@@ -120,7 +120,8 @@ pub struct Hyper {
     pub baseline_cost: f64,
     /// Entropy loss scaling λ_H; default 0.00025.
     pub entropy_cost: f64,
-    /// Initial learning rate, annealed linearly to 0 over `total_frames`; default 0.00048.
+    /// Initial learning rate, annealed linearly to 0 over `total_frames` (or `lr_anneal_frames`);
+    /// default 0.00048.
     pub learning_rate: f64,
     /// RMSProp decay; default 0.99.
     pub rmsprop_decay: f64,
