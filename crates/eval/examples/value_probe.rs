@@ -12,9 +12,7 @@
 
 use std::path::PathBuf;
 
-use impala::checkpoint::CheckpointDir;
-use impala::ExperimentConfig;
-use tch::{nn, Device, Kind, Tensor};
+use tch::{Device, Kind, Tensor};
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {
     let args: Vec<String> = std::env::args().skip(1).collect();
@@ -26,18 +24,10 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let seed: u64 = args.get(3).map_or(Ok(12345), |s| s.parse())?;
     tch::set_num_threads(1);
 
-    let file = eval::agents::resolve_checkpoint(&path)?;
-    let config = ExperimentConfig::from_toml(&CheckpointDir::load(&file)?.meta.config)?;
     let task = lab::TaskConfig::named(task_name)?;
-    let acfg = impala::batch::agent_config(
-        &config,
-        task.observation.height,
-        task.observation.width,
-        task.local_map.size,
-    );
-    let mut vs = nn::VarStore::new(Device::Cpu);
-    let net = agent::Network::new(&vs.root(), &acfg)?;
-    agent::load_network(&mut vs, &file)?;
+    let agent = eval::CheckpointAgent::load(&path, &task, Device::Cpu, false)?;
+    let (net, discount) = (agent.network(), agent.config().hyper.discount);
+    let acfg = net.config();
     tch::manual_seed(seed as i64);
 
     let mut lab = lab::VecLab::new(&task, seed, worlds, 1)?;
@@ -72,7 +62,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         prev.copy_from_slice(&actions);
         first.iter_mut().for_each(|f| *f = false);
     }
-    let returns = report(&values, &rewards, config.hyper.discount);
+    let returns = report(&values, &rewards, discount);
     probe(&Tensor::stack(&features, 1), &returns); // features [worlds, steps, hidden]
     Ok(())
 }

@@ -147,6 +147,11 @@ impl CheckpointAgent {
         &self.config
     }
 
+    /// The restored network (for probes that step many worlds at once).
+    pub fn network(&self) -> &Network {
+        &self.net
+    }
+
     /// The checkpoint file loaded.
     pub fn path(&self) -> &Path {
         &self.path
