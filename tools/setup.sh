@@ -30,7 +30,20 @@ supported "$version" || refuse ".venv is Python $version (remove .venv to make a
 grep -q "\.venv/lib/python$version/site-packages/torch/lib" .cargo/config.toml \
   || refuse ".cargo/config.toml has no rpath for .venv/lib/python$version; add one like the others"
 if ! .venv/bin/python -c 'import torch, sys; sys.exit(torch.__version__.split("+")[0] != "2.11.0")' 2>/dev/null; then
-  .venv/bin/pip install --quiet --disable-pip-version-check torch==2.11.0
+  # PyPI's Linux wheel brings its CUDA libraries; --no-cache-dir keeps no second copy of them.
+  # Measured: 4.7 GB in .venv, and 2.6 GB of wheels downloaded to $TMPDIR while it installs.
+  check_free() { # dir, GB, what it is for
+    free_kb=$(df -Pk "$1" | awk 'NR == 2 { print $4 }')
+    if [ "$free_kb" -lt $(($2 * 1024 * 1024)) ]; then
+      echo "tools/setup.sh: only $((free_kb / 1024)) MB free under $1; PyTorch 2.11.0 needs about" >&2
+      echo "  $2 GB there ($3). Free some space (or point TMPDIR at a larger disk) and run" >&2
+      echo "  tools/setup.sh again." >&2
+      exit 1
+    fi
+  }
+  check_free . 8 "the install in .venv, and the downloads when \$TMPDIR is on the same disk"
+  check_free "${TMPDIR:-/tmp}" 3 "its wheels are downloaded to \$TMPDIR"
+  .venv/bin/pip install --quiet --disable-pip-version-check --no-cache-dir torch==2.11.0
 fi
 # Set-up and build agree: the library folder the binaries' rpath names must hold libtorch.
 torch_lib=".venv/lib/python$version/site-packages/torch/lib"
@@ -43,7 +56,7 @@ torch_lib=".venv/lib/python$version/site-packages/torch/lib"
 # renders and only the golden-maze tool needs a 3.10-3.12 venv.
 site=".venv/lib/python$version/site-packages"
 if ! .venv/bin/python -c 'import labmaze' 2>/dev/null && [ ! -d "$site/labmaze/assets/sky_03" ]; then
-  if ! .venv/bin/pip install --quiet --disable-pip-version-check --only-binary=:all: labmaze==1.0.6; then
+  if ! .venv/bin/pip install --quiet --disable-pip-version-check --no-cache-dir --only-binary=:all: labmaze==1.0.6; then
     echo "tools/setup.sh: note: labmaze 1.0.6 has no wheel for Python $version; unpacking only" >&2
     echo "  its assets (textures, skyboxes) from the Python 3.12 wheel." >&2
     wheels=$(mktemp -d)
@@ -62,7 +75,7 @@ fi
 # extension built (release) and installed into .venv, editable, so crates/py/python is
 # used as it is. cargo rebuilds only what changed, so running this again is quick.
 if [ ! -x .venv/bin/maturin ] || ! .venv/bin/python -c 'import gymnasium, pytest' 2>/dev/null; then
-  .venv/bin/pip install --quiet --disable-pip-version-check "gymnasium>=1.0,<2" "pytest>=7" "maturin>=1.5,<2"
+  .venv/bin/pip install --quiet --disable-pip-version-check --no-cache-dir "gymnasium>=1.0,<2" "pytest>=7" "maturin>=1.5,<2"
 fi
 VIRTUAL_ENV="$PWD/.venv" PATH="$PWD/.venv/bin:$PATH" .venv/bin/maturin develop --release --quiet \
   -m crates/py/Cargo.toml
