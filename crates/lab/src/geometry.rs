@@ -82,6 +82,16 @@ impl Grid {
             && self.open[row as usize * self.width + col as usize]
     }
 
+    /// Openness of every cell of row `row`, west to east; empty outside the map.
+    #[inline]
+    pub fn open_row(&self, row: i64) -> &[bool] {
+        if (0..self.height as i64).contains(&row) {
+            &self.open[row as usize * self.width..][..self.width]
+        } else {
+            &[]
+        }
+    }
+
     /// Theme of cell (row, col); 0 outside the map.
     #[inline]
     pub fn theme(&self, row: i64, col: i64) -> ThemeIndex {

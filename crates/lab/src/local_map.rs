@@ -21,22 +21,7 @@ pub fn local_map(grid: &Grid, x: f32, y: f32, yaw_deg: f32, cfg: &LocalMapConfig
     let u = cfg.units_per_pixel;
     let half = n as f32 / 2.0;
     if !cfg.heading_up && n <= 256 {
-        // North-up: pixel columns are world columns and rows world rows, so look
-        // up each column's cell once (same sample points as the general path).
-        let mut cols = [0i64; 256]; // size ≤ 256 (validated)
-        for (c, col) in cols.iter_mut().take(n).enumerate() {
-            *col = grid.cell_at(x + (c as f32 + 0.5 - half) * u, y).1;
-        }
-        for (r, row) in out.chunks_exact_mut(n).enumerate() {
-            let cell_row = grid.cell_at(x, y + (half - r as f32 - 0.5) * u).0;
-            for (px, &col) in row.iter_mut().zip(&cols) {
-                *px = if grid.is_open(cell_row, col) {
-                    0.0
-                } else {
-                    1.0
-                };
-            }
-        }
+        north_up(grid, x, y, cfg, out);
         return;
     }
     // Map axes in world coordinates: `east` = image right, `north` = image up.
@@ -53,6 +38,39 @@ pub fn local_map(grid: &Grid, x: f32, y: f32, yaw_deg: f32, cfg: &LocalMapConfig
             let wx = x + h * east[0] + v * north[0];
             let wy = y + h * east[1] + v * north[1];
             *px = if grid.is_open_at(wx, wy) { 0.0 } else { 1.0 };
+        }
+    }
+}
+
+/// The north-up map: pixel columns are world columns and rows world rows, so each
+/// column's cell is looked up once, and a row in the same cell row as the one above it
+/// is a copy of it (same sample points as the general path). `cfg.size` ≤ 256.
+fn north_up(grid: &Grid, x: f32, y: f32, cfg: &LocalMapConfig, out: &mut [f32]) {
+    let (n, u) = (cfg.size, cfg.units_per_pixel);
+    let half = n as f32 / 2.0;
+    // Grid column of each pixel column; usize::MAX outside the map (solid).
+    let mut cols = [usize::MAX; 256];
+    for (c, col) in cols.iter_mut().take(n).enumerate() {
+        let cell = grid.cell_at(x + (c as f32 + 0.5 - half) * u, y).1;
+        if (0..grid.width as i64).contains(&cell) {
+            *col = cell as usize;
+        }
+    }
+    let mut above = None;
+    for r in 0..n {
+        let cell_row = grid.cell_at(x, y + (half - r as f32 - 0.5) * u).0;
+        if above == Some(cell_row) {
+            out.copy_within((r - 1) * n..r * n, r * n);
+            continue;
+        }
+        above = Some(cell_row);
+        let open = grid.open_row(cell_row);
+        for (px, &col) in out[r * n..(r + 1) * n].iter_mut().zip(&cols) {
+            *px = if open.get(col) == Some(&true) {
+                0.0
+            } else {
+                1.0
+            };
         }
     }
 }

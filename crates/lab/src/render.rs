@@ -852,7 +852,7 @@ impl Renderer {
                 }
             };
             let row = out.as_mut_ptr().add(r * w * 3);
-            for c in (0..w).step_by(LANES) {
+            for c in (0..w.div_ceil(LANES)).map(|i| i * LANES) {
                 // SAFETY (all loads below): the column arrays hold w rounded up to 8 entries.
                 let ld = |v: &Vec<i32>| _mm256_loadu_si256(v.as_ptr().add(c) as *const __m256i);
                 let (r0, r1) = (ld(&cols.r0), ld(&cols.r1));
@@ -1036,7 +1036,7 @@ impl Renderer {
                 }
             };
             let row = out.as_mut_ptr().add(r * w * 3);
-            for c in (0..w).step_by(L) {
+            for c in (0..w.div_ceil(L)).map(|i| i * L) {
                 // SAFETY (all loads below): the column arrays hold w rounded up to 16 entries.
                 let ld = |v: &Vec<i32>| _mm512_loadu_si512(v.as_ptr().add(c) as *const _);
                 let wall: __mmask16 = _mm512_cmple_epi32_mask(ld(&cols.r0), rv)
