@@ -379,6 +379,49 @@ impl Columns {
             depth: vec![f32::INFINITY; n],
         }
     }
+
+    /// Stores column `c`'s strip.
+    #[inline(always)]
+    fn set(&mut self, c: usize, s: &Strip) {
+        assert!(c < self.depth.len());
+        self.depth[c] = s.depth;
+        // SAFETY: every array has depth.len() entries (`Columns::new`, never resized).
+        let put = |a: &mut Vec<i32>, x: i32| unsafe { *a.get_unchecked_mut(c) = x };
+        put(&mut self.r0, s.r0);
+        put(&mut self.r1, s.r1);
+        put(&mut self.v, s.v);
+        put(&mut self.dv, s.dv);
+        put(&mut self.base, s.base);
+        put(&mut self.vmask, s.vmask);
+        put(&mut self.shade, s.shade);
+        put(&mut self.d0, s.d0);
+        put(&mut self.d1, s.d1);
+        put(&mut self.dvv, s.dvv);
+        put(&mut self.ddv, s.ddv);
+        put(&mut self.dbase, s.dbase);
+        put(&mut self.dmask, s.dmask);
+        put(&mut self.az, s.az);
+    }
+}
+
+/// One column of [`Columns`], built in registers and stored at once (one bounds check).
+#[derive(Clone, Copy, Default)]
+struct Strip {
+    depth: f32,
+    r0: i32,
+    r1: i32,
+    v: i32,
+    dv: i32,
+    base: i32,
+    vmask: i32,
+    shade: i32,
+    d0: i32,
+    d1: i32,
+    dvv: i32,
+    ddv: i32,
+    dbase: i32,
+    dmask: i32,
+    az: i32,
 }
 
 /// The sky as seen from a level eye: colour by azimuth (column) and tan(elevation) (row).
@@ -594,39 +637,40 @@ impl Renderer {
             // Azimuth in turns, wrapped to [0, 1) without fmod.
             let turns = (yaw - self.col_angle[c]) * (1.0 / 360.0);
             let az = (turns - turns.floor()) * p as f32;
-            self.columns.az[c] = (az as i32).clamp(0, p as i32 - 1);
+            let az = (az as i32).clamp(0, p as i32 - 1);
             let ray = (view.fwd.0 + s * view.right.0, view.fwd.1 + s * view.right.1);
             let cells = &self.cells;
             // SAFETY: `index` masks both coordinates to S − 1, so it is < S·S = sides.len().
             let sides = |x, y| unsafe { *cells.sides.get_unchecked(cells.index(x, y)) };
             // The map is enclosed by solid cells (the ring outside it included), so a face
             // is always found; None only for non-finite cameras.
-            let Some(hit) = trace(sides, origin, ray, f32::INFINITY, steps) else {
-                let cols = &mut self.columns;
-                cols.depth[c] = f32::INFINITY;
-                (cols.r0[c], cols.r1[c]) = (0, 0);
-                (cols.d0[c], cols.d1[c]) = (0, 0);
-                continue;
+            let strip = match trace(sides, origin, ray, f32::INFINITY, steps) {
+                Some(hit) => self.wall_strip(&hit, ray, eye, f),
+                None => Strip {
+                    depth: f32::INFINITY,
+                    ..Strip::default()
+                },
             };
-            self.wall_column(c, &hit, ray, eye, f);
+            self.columns.set(c, &Strip { az, ..strip });
         }
     }
 
-    /// Fills column `c`'s wall strip (and decal strip) from its ray's hit.
-    fn wall_column(&mut self, c: usize, hit: &ray::Hit, ray: (f32, f32), eye: f32, f: f32) {
+    /// A column's wall strip (and decal strip) from its ray's hit (`az` left 0).
+    #[inline(always)]
+    fn wall_strip(&self, hit: &ray::Hit, ray: (f32, f32), eye: f32, f: f32) -> Strip {
         let h = self.height;
         let half_h = h as f32 / 2.0;
         let cells = &self.cells;
-        let cols = &mut self.columns;
+        let mut s = Strip::default();
         // The ray's forward component is 1, so t is the view-axis depth.
         let t = hit.t.max(1e-3);
-        cols.depth[c] = t;
+        s.depth = t;
         let inv = f / t;
         let y_top = half_h - (WALL_HEIGHT - eye) * inv;
         let y_bot = half_h + (eye - FLOOR_Z) * inv;
         // Rows whose centre r + ½ lies in [y_top, y_bot).
-        cols.r0[c] = pixel_row(y_top, h);
-        cols.r1[c] = pixel_row(y_bot, h);
+        s.r0 = pixel_row(y_top, h);
+        s.r1 = pixel_row(y_bot, h);
         // Texture rows per screen row, and the mip level that matches it.
         let dv = t / f * TEXELS_PER_UNIT;
         // Across the face a column step moves t / (f·|r_n|) units, r_n the ray's component
@@ -646,24 +690,24 @@ impl Renderer {
         let u = ((frac * size as f32) as i32).clamp(0, size as i32 - 1) as usize;
         let cell = cells.index(hit.cell.0, hit.cell.1);
         let wall = cells.walls[cell] as usize;
-        cols.base[c] = (wall * TEX_STRIDE + MIP_OFFSETS[level] + u * size) as i32;
-        cols.vmask[c] = size as i32 - 1;
+        s.base = (wall * TEX_STRIDE + MIP_OFFSETS[level] + u * size) as i32;
+        s.vmask = size as i32 - 1;
         let face = cell * 4 + side_index(side_of(hit.facing));
-        cols.shade[c] = face_light(&cells.wall_light[face], raw) as i32;
+        s.shade = face_light(&cells.wall_light[face], raw) as i32;
         // v (texels down from the top of the 100-high face) at row 0's centre, 16.16.
         let v0 = (WALL_HEIGHT - eye + (0.5 - half_h) / inv) * TEXELS_PER_UNIT;
-        let scale = 65536.0 / (1u32 << level) as f32;
-        cols.v[c] = (v0 * scale) as i32;
-        cols.dv[c] = (dv * scale) as i32;
-        (cols.d0[c], cols.d1[c]) = (0, 0);
+        let scale = (65536u32 >> level) as f32; // 65536 / 2^level, exactly
+        s.v = (v0 * scale) as i32;
+        s.dv = (dv * scale) as i32;
         let picture = cells.decal[face];
         if picture != NO_DECAL {
             let cell_start = cells_along.floor() * CELL_SIZE;
             let strip = DecalStrip::new(t, hit.along - cell_start, normal, along_dir, mirrored);
             if let Some(strip) = strip {
-                strip.write(cols, c, picture as usize, eye, f, h);
+                strip.write(&mut s, picture as usize, eye, f, h);
             }
         }
+        s
     }
 
     /// The floor under row r (r ≥ sky_rows).
@@ -1229,24 +1273,24 @@ impl DecalStrip {
         })
     }
 
-    /// Writes picture `picture`'s strip into column `c`.
-    fn write(&self, cols: &mut Columns, c: usize, picture: usize, eye: f32, f: f32, h: usize) {
+    /// Writes picture `picture`'s strip into a column's strip.
+    fn write(&self, s: &mut Strip, picture: usize, eye: f32, f: f32, h: usize) {
         let half_h = h as f32 / 2.0;
         let inv = f / self.t;
         let top = DECAL_CENTRE_Z + DECAL_SIZE_UNITS / 2.0;
         let bottom = DECAL_CENTRE_Z - DECAL_SIZE_UNITS / 2.0;
-        cols.d0[c] = pixel_row(half_h - (top - eye) * inv, h);
-        cols.d1[c] = pixel_row(half_h - (bottom - eye) * inv, h);
+        s.d0 = pixel_row(half_h - (top - eye) * inv, h);
+        s.d1 = pixel_row(half_h - (bottom - eye) * inv, h);
         let dv = self.t / f * DECAL_TEXELS_PER_UNIT;
         let level = mip_level((dv * dv / self.normal).sqrt()).min(DECAL_MIP_LEVELS - 1);
         let size = DECAL_SIZE >> level;
         let u = ((self.u * size as f32) as i32).clamp(0, size as i32 - 1) as usize;
-        cols.dbase[c] = (picture * DECAL_STRIDE + DECAL_MIP_OFFSETS[level] + u * size) as i32;
-        cols.dmask[c] = size as i32 - 1;
+        s.dbase = (picture * DECAL_STRIDE + DECAL_MIP_OFFSETS[level] + u * size) as i32;
+        s.dmask = size as i32 - 1;
         let v0 = (top - eye + (0.5 - half_h) / inv) * DECAL_TEXELS_PER_UNIT;
-        let scale = 65536.0 / (1u32 << level) as f32;
-        cols.dvv[c] = (v0 * scale) as i32;
-        cols.ddv[c] = (dv * scale) as i32;
+        let scale = (65536u32 >> level) as f32; // 65536 / 2^level, exactly
+        s.dvv = (v0 * scale) as i32;
+        s.ddv = (dv * scale) as i32;
     }
 }
 
