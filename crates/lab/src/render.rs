@@ -355,6 +355,9 @@ struct Columns {
     az: Vec<i32>,
     /// View-axis depth of the wall (∞ where no face was found).
     depth: Vec<f32>,
+    /// Per group of [`LANES`] columns: rows [first, end) in which any of them shows a decal
+    /// (first > end where none does), so the row pass tests decal lanes only there.
+    decal_rows: Vec<(i32, i32)>,
 }
 
 impl Columns {
@@ -377,7 +380,25 @@ impl Columns {
             dmask: z(),
             az: z(),
             depth: vec![f32::INFINITY; n],
+            decal_rows: vec![(0, 0); n / LANES],
         }
+    }
+
+    /// Fills `decal_rows` from the decal strips.
+    fn find_decal_rows(&mut self) {
+        for (g, rows) in self.decal_rows.iter_mut().enumerate() {
+            let shown = (g * LANES..(g + 1) * LANES).filter(|&c| self.d0[c] < self.d1[c]);
+            *rows = shown.fold((i32::MAX, i32::MIN), |(first, end), c| {
+                (first.min(self.d0[c]), end.max(self.d1[c]))
+            });
+        }
+    }
+
+    /// Whether any column of lane group `g` (of [`LANES`]) shows a decal in row `r`.
+    #[inline(always)]
+    fn decal_in_row(&self, g: usize, r: i32) -> bool {
+        let (first, end) = self.decal_rows[g];
+        first <= r && r < end
     }
 
     /// Stores column `c`'s strip.
@@ -653,6 +674,7 @@ impl Renderer {
             };
             self.columns.set(c, &Strip { az, ..strip });
         }
+        self.columns.find_decal_rows();
     }
 
     /// A column's wall strip (and decal strip) from its ray's hit (`az` left 0).
@@ -952,12 +974,13 @@ impl Renderer {
                     // SAFETY: for wall lanes, base + (v & vmask) lies inside the column's mip;
                     // other lanes are not loaded (mask).
                     let mut texel = _mm256_mask_i32gather_epi32::<4>(px, walls, t, wall);
-                    let (d0, d1) = (ld(&cols.d0), ld(&cols.d1));
-                    let decal = _mm256_and_si256(
-                        wall,
-                        _mm256_andnot_si256(_mm256_cmpgt_epi32(d0, rv), _mm256_cmpgt_epi32(d1, rv)),
-                    );
-                    if _mm256_movemask_ps(_mm256_castsi256_ps(decal)) != 0 {
+                    if cols.decal_in_row(c / LANES, r as i32) {
+                        let (d0, d1) = (ld(&cols.d0), ld(&cols.d1));
+                        let shown = _mm256_andnot_si256(
+                            _mm256_cmpgt_epi32(d0, rv),
+                            _mm256_cmpgt_epi32(d1, rv),
+                        );
+                        let decal = _mm256_and_si256(wall, shown);
                         let dvv =
                             _mm256_add_epi32(ld(&cols.dvv), _mm256_mullo_epi32(rv, ld(&cols.ddv)));
                         let dt = _mm256_add_epi32(
@@ -1132,10 +1155,11 @@ impl Renderer {
                     // SAFETY: for wall lanes, base + (v & vmask) lies inside the column's mip;
                     // other lanes are not loaded (mask).
                     let mut texel = _mm512_mask_i32gather_epi32::<4>(px, wall, t, walls);
-                    let decal = wall
-                        & _mm512_cmple_epi32_mask(ld(&cols.d0), rv)
-                        & _mm512_cmpgt_epi32_mask(ld(&cols.d1), rv);
-                    if decal != 0 {
+                    let g = c / LANES;
+                    if cols.decal_in_row(g, r as i32) || cols.decal_in_row(g + 1, r as i32) {
+                        let decal = wall
+                            & _mm512_cmple_epi32_mask(ld(&cols.d0), rv)
+                            & _mm512_cmpgt_epi32_mask(ld(&cols.d1), rv);
                         let dv =
                             _mm512_add_epi32(ld(&cols.dvv), _mm512_mullo_epi32(rv, ld(&cols.ddv)));
                         let dt = _mm512_add_epi32(
