@@ -8,7 +8,9 @@
 //! Then a ridge regression of G on the core LSTM output (the value head's input), fitted on
 //! the first half of the worlds and scored on the other half: whether the features carry the
 //! return, however well the head reads them. The learner's own `losses/explained_variance` uses V-trace targets over one unroll; this
-//! measures the value function alone, on whole episodes.
+//! measures the value function alone, on whole episodes. With `VALUE_PROBE_DUMP=FILE.npz` it
+//! also writes `features` [worlds, steps, hidden], `returns` and `values` [worlds, steps], for
+//! offline experiments on the head (tools/value_head_fit.py).
 
 use std::path::PathBuf;
 
@@ -63,7 +65,21 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         first.iter_mut().for_each(|f| *f = false);
     }
     let returns = report(&values, &rewards, discount);
-    probe(&Tensor::stack(&features, 1), &returns); // features [worlds, steps, hidden]
+    let features = Tensor::stack(&features, 1); // [worlds, steps, hidden]
+    probe(&features, &returns);
+    if let Some(file) = std::env::var_os("VALUE_PROBE_DUMP") {
+        let per_step = |x: Vec<f64>| Tensor::from_slice(&x).view([worlds as i64, steps as i64]);
+        let values = per_step(values.concat());
+        Tensor::write_npz(
+            &[
+                ("features", features.to_kind(Kind::Float)),
+                ("returns", per_step(returns)),
+                ("values", values),
+            ],
+            &file,
+        )?;
+        println!("wrote {}", PathBuf::from(file).display());
+    }
     Ok(())
 }
 
