@@ -236,6 +236,8 @@ pub struct AgentConfig {
     pub rmsprop_epsilon: f64,
     /// RMSProp momentum (0.0).
     pub rmsprop_momentum: f64,
+    /// Mean square from 0 with Adam's bias correction instead of TF's start at 1 (false).
+    pub rmsprop_bias_correction: bool,
     /// Optional global-norm gradient clipping; `None` (scalable_agent has none).
     pub grad_clip_norm: Option<f64>,
     /// `true`: IMPALA terms are sums over time and batch (scalable_agent); `false`: means.
@@ -279,6 +281,7 @@ impl Default for AgentConfig {
             rmsprop_decay: 0.99,
             rmsprop_epsilon: 0.1,
             rmsprop_momentum: 0.0,
+            rmsprop_bias_correction: false,
             grad_clip_norm: None,
             sum_losses: true,
             channels_last: false,

@@ -134,6 +134,8 @@ pub struct LossTerms {
     pub values: Tensor,
     /// V-trace targets of this batch.
     pub vtrace: VTraceReturns,
+    /// Fractions of live units ([`live_fraction`]): (core LSTM output, encoder output).
+    pub live_units: (f64, f64),
 }
 
 /// Values of one update, plain numbers (f64). Disabled auxiliary terms are `None`.
@@ -179,6 +181,10 @@ pub struct UpdateReport {
     pub explained_variance: f64,
     /// Mean |ρ_s (r_s + γ v_{s+1} − V(x_s))|, the policy-gradient advantage.
     pub mean_abs_advantage: f64,
+    /// Fraction of the core LSTM's output units that vary over the batch ([`live_fraction`]).
+    pub live_core_units: f64,
+    /// Fraction of the encoder's output units that vary over the batch ([`live_fraction`]).
+    pub live_encoder_units: f64,
     /// Factor of the auxiliary means in the total ([`crate::AuxScale`]).
     pub aux_scale: f64,
     /// (term, ‖∂ weighted term / ∂ encoder‖) when the update was diagnosed, else empty.
@@ -241,6 +247,8 @@ impl UpdateReport {
         m.push(("losses/mean_vs".into(), self.mean_vs));
         m.push(("losses/explained_variance".into(), self.explained_variance));
         m.push(("losses/mean_abs_advantage".into(), self.mean_abs_advantage));
+        m.push(("charts/live_core_units".into(), self.live_core_units));
+        m.push(("charts/live_encoder_units".into(), self.live_encoder_units));
         m.push(("weights/aux_scale".into(), self.aux_scale));
         for (term, norm) in &self.encoder_grad_norms {
             m.push((format!("grad_encoder/{term}"), *norm));
@@ -255,6 +263,23 @@ fn explained_variance(target: &Tensor, prediction: &Tensor) -> f64 {
     let residual = &t - prediction.detach().to_kind(Kind::Double);
     let var_t = val(&t.var(false));
     1.0 - val(&residual.var(false)) / var_t
+}
+
+/// Unit counted live when its standard deviation over a batch's samples exceeds this.
+pub const LIVE_UNIT_SD: f64 = 0.01;
+
+/// Fraction of the units of `features` [T+1, B, U] whose standard deviation over the T·B
+/// samples of steps 0..T−1 exceeds [`LIVE_UNIT_SD`]. A unit that is constant over a batch
+/// (a dead ReLU, a saturated or shut LSTM unit) carries nothing to the heads that read it.
+pub fn live_fraction(features: &Tensor) -> f64 {
+    let s = features.size();
+    let flat = features
+        .narrow(0, 0, s[0] - 1)
+        .detach()
+        .to_kind(Kind::Double)
+        .reshape([-1, s[2]]);
+    let sd = flat.std_dim(0, false, false);
+    val(&sd.gt(LIVE_UNIT_SD).to_kind(Kind::Double).mean(Kind::Double))
 }
 
 /// Linearly annealed learning rate, `base · (1 − min(frames, total)/total)` (AGENT_SPEC §5.9,
@@ -343,6 +368,9 @@ impl Learner {
             cfg.rmsprop_epsilon,
             cfg.rmsprop_momentum,
         );
+        if cfg.rmsprop_bias_correction {
+            opt.correct_bias();
+        }
         opt.scale_lr("loss_weights.", cfg.loss_weights_lr_scale);
         opt.scale_lr("heads.baseline.", cfg.baseline_lr_scale);
         Ok(Learner {
@@ -553,6 +581,7 @@ impl Learner {
             aux_scale: scale,
             values,
             vtrace,
+            live_units: (live_fraction(&out.core_output), live_fraction(&out.encoded)),
         })
     }
 
@@ -705,7 +734,7 @@ impl Learner {
                 });
             }
         }
-        self.opt.step(learning_rate);
+        self.opt.step(learning_rate, self.updates + 1);
         self.updates += 1;
         timings.optimiser_s = clock.elapsed().as_secs_f64() - backward_end;
 
@@ -746,6 +775,8 @@ impl Learner {
             mean_vs: val(&terms.vtrace.vs.mean(Kind::Double)),
             explained_variance: explained_variance(&terms.vtrace.vs, &terms.values),
             mean_abs_advantage: val(&terms.vtrace.pg_advantages.abs().mean(Kind::Double)),
+            live_core_units: terms.live_units.0,
+            live_encoder_units: terms.live_units.1,
             aux_scale: terms.aux_scale,
             encoder_grad_norms,
             updates: self.updates,

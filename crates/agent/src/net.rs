@@ -391,6 +391,10 @@ pub struct NetOutput {
     pub local_map: Option<Tensor>,
     /// Reward-class logits {zero, positive} of the NEXT reward [T+1, B, 2].
     pub reward_logits: Option<Tensor>,
+    /// Encoder output [T+1, B, E] (the ReLU features every head and the core read).
+    pub encoded: Tensor,
+    /// Core LSTM output [T+1, B, H] (the policy and value heads' input).
+    pub core_output: Tensor,
     /// State after the last step.
     pub final_state: CoreState,
 }
@@ -773,6 +777,8 @@ impl Network {
         Ok(NetOutput {
             policy_logits,
             baseline,
+            encoded: enc_t,
+            core_output: hs,
             position,
             yaw_logits,
             local_map,

@@ -15,6 +15,8 @@ pub struct RmsProp {
     decay: f64,
     epsilon: f64,
     momentum: f64,
+    /// ms starts at 0 and is read as ms / (1 − decay^t) (Adam's bias correction).
+    bias_correction: bool,
 }
 
 impl RmsProp {
@@ -34,6 +36,17 @@ impl RmsProp {
             decay,
             epsilon,
             momentum,
+            bias_correction: false,
+        }
+    }
+
+    /// From now on: ms restarts at 0 and each step divides it by 1 − decay^t, so that the
+    /// first steps are as large as the later ones (TF's ms = 1 makes the first steps of a
+    /// summed loss up to 1/√(1 − decay) = 10 × larger, decaying over ≈ 1/(1 − decay) updates).
+    pub fn correct_bias(&mut self) {
+        self.bias_correction = true;
+        for (_, _, ms, _) in &mut self.slots {
+            let _ = ms.zero_();
         }
     }
 
@@ -50,10 +63,16 @@ impl RmsProp {
             .product()
     }
 
-    /// One update with the gradients currently stored in the parameters (`.grad()`):
-    /// ms ← ρ·ms + (1−ρ)·g²; mom ← μ·mom + lr·g/√(ms + ε); θ ← θ − mom (μ = 0: plain RMSProp).
+    /// Update number `t` (1 for the first) with the gradients currently stored in the
+    /// parameters (`.grad()`): ms ← ρ·ms + (1−ρ)·g²; mom ← μ·mom + lr·g/√(m̂s + ε) with
+    /// m̂s = ms, or ms / (1 − ρ^t) with bias correction; θ ← θ − mom (μ = 0: plain RMSProp).
     /// Parameters without a gradient are left untouched.
-    pub fn step(&mut self, lr: f64) {
+    pub fn step(&mut self, lr: f64, t: u64) {
+        let correction = if self.bias_correction {
+            1.0 - self.decay.powf(t.max(1) as f64)
+        } else {
+            1.0
+        };
         let factors: Vec<f64> = self.slots.iter().map(|s| self.lr_factor(&s.0)).collect();
         tch::no_grad(|| {
             for ((_, p, ms, mom), factor) in self.slots.iter_mut().zip(factors) {
@@ -64,7 +83,7 @@ impl RmsProp {
                 let lr = lr * factor;
                 let _ = ms.g_mul_scalar_(self.decay);
                 let _ = ms.g_add_(&(g.square() * (1.0 - self.decay)));
-                let update = &g * lr / (&*ms + self.epsilon).sqrt();
+                let update = &g * lr / (&*ms / correction + self.epsilon).sqrt();
                 if self.momentum > 0.0 {
                     let _ = mom.g_mul_scalar_(self.momentum);
                     let _ = mom.g_add_(&update);
@@ -104,11 +123,11 @@ mod tests {
         let lr = 0.01;
         let mut theta = [1.0f64, -2.0];
         let mut ms = [1.0f64, 1.0];
-        for _ in 0..3 {
+        for t in 1..=3 {
             let mut pp = p.shallow_clone();
             pp.zero_grad();
             (&p * &p * &c).sum(Kind::Double).backward();
-            opt.step(lr);
+            opt.step(lr, t);
             for i in 0..2 {
                 let g = 2.0 * [3.0, 0.5][i] * theta[i];
                 ms[i] = 0.99 * ms[i] + 0.01 * g * g;
@@ -129,6 +148,39 @@ mod tests {
     }
 
     #[test]
+    fn bias_correction_makes_the_first_steps_lr_sized() {
+        // loss = 100·θ (g = 100 every step): TF's ms = 1 gives a first step of ≈ 10 × lr;
+        // with the correction ms/(1 − ρ^t) = g² from the first step, so every step ≈ lr.
+        let steps = |correct: bool| -> Vec<f64> {
+            let p = Tensor::from_slice(&[0.0f64]).set_requires_grad(true);
+            let mut opt = RmsProp::new(vec![("p".into(), p.shallow_clone())], 0.99, 0.1, 0.0);
+            if correct {
+                opt.correct_bias();
+            }
+            let mut out = Vec::new();
+            for t in 1..=3 {
+                let mut pp = p.shallow_clone();
+                pp.zero_grad();
+                let before = f64::try_from(&p.detach()).unwrap();
+                (&p * 100.0).sum(Kind::Double).backward();
+                opt.step(0.01, t);
+                out.push((before - f64::try_from(&p.detach()).unwrap()) / 0.01);
+            }
+            out
+        };
+        let (tf, corrected) = (steps(false), steps(true));
+        let mut ms = 1.0f64;
+        for got in &tf {
+            ms = 0.99 * ms + 0.01 * 1e4;
+            assert!((got - 100.0 / (ms + 0.1).sqrt()).abs() < 1e-9, "{tf:?}");
+        }
+        assert!(tf[0] > 9.9, "TF's first step is ≈ 10 lr: {tf:?}");
+        for got in &corrected {
+            assert!((got - 100.0 / (1e4f64 + 0.1).sqrt()).abs() < 1e-9, "{corrected:?}");
+        }
+    }
+
+    #[test]
     fn scaled_prefix_steps_at_its_own_rate() {
         let a = Tensor::from_slice(&[1.0f64]).set_requires_grad(true);
         let b = Tensor::from_slice(&[1.0f64]).set_requires_grad(true);
@@ -139,7 +191,7 @@ mod tests {
         let mut opt = RmsProp::new(named, 0.99, 0.1, 0.0);
         opt.scale_lr("loss_weights.", 10.0);
         (&a + &b).sum(Kind::Double).backward(); // g = 1 for both
-        opt.step(0.01);
+        opt.step(0.01, 1);
         let step = |t: &Tensor| 1.0 - f64::try_from(&t.detach()).unwrap();
         let plain = 0.01 / (0.99 + 0.01 + 0.1f64).sqrt();
         assert!((step(&b) - plain).abs() < 1e-14);
@@ -155,7 +207,7 @@ mod tests {
             let mut pp = p.shallow_clone();
             pp.zero_grad();
             (&p * &p).sum(Kind::Double).backward();
-            opt.step(0.1);
+            opt.step(0.1, 1);
             let g = 2.0 * theta;
             ms = 0.9 * ms + 0.1 * g * g;
             mom = 0.5 * mom + 0.1 * g / (ms + 0.1).sqrt();

@@ -1051,3 +1051,29 @@ fn baseline_lr_scale_multiplies_only_the_value_head_step() {
     }
     assert_eq!(value_params, 2, "heads.baseline.weight and .bias");
 }
+
+#[test]
+fn live_fraction_counts_units_that_vary_over_the_batch() {
+    // [T+1 = 3, B = 2, U = 4]; the last step (index 2) is not a learner step.
+    // unit 0 varies; unit 1 is constant; unit 2 varies only at step 2; unit 3 by 1e-4.
+    let mut v = Vec::new();
+    for t in 0..3 {
+        for b in 0..2 {
+            let k = (2 * t + b) as f64;
+            v.extend([k, 0.7, if t == 2 { 5.0 } else { 0.0 }, 1e-4 * k]);
+        }
+    }
+    let x = Tensor::from_slice(&v).view([3, 2, 4]);
+    assert_eq!(crate::learner::live_fraction(&x), 0.25);
+    let (mut learner, b) = tiny_learner_all_aux();
+    let r = learner.update(&b, 0.001).unwrap();
+    let tags: Vec<String> = r.metrics().into_iter().map(|(k, _)| k).collect();
+    assert!(
+        tags.contains(&"charts/live_core_units".to_string()),
+        "{tags:?}"
+    );
+    assert!(
+        r.live_core_units > 0.5 && r.live_encoder_units > 0.0,
+        "{r:?}"
+    );
+}

@@ -9,7 +9,8 @@
 //! the first half of the worlds and scored on the other half: whether the features carry the
 //! return, however well the head reads them. The learner's own `losses/explained_variance` uses V-trace targets over one unroll; this
 //! measures the value function alone, on whole episodes. With `VALUE_PROBE_DUMP=FILE.npz` it
-//! also writes `features` [worlds, steps, hidden], `returns` and `values` [worlds, steps], for
+//! also writes `features` [worlds, steps, hidden] (core output), `encoder` [worlds, steps,
+//! encoder_out], `returns` and `values` [worlds, steps], for
 //! offline experiments on the head (tools/value_head_fit.py).
 
 use std::path::PathBuf;
@@ -46,6 +47,8 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         vec![vec![0f64; steps]; worlds],
     );
     let mut features = Vec::with_capacity(steps); // [steps] of [worlds, core_hidden]
+    let dump = std::env::var_os("VALUE_PROBE_DUMP").is_some();
+    let mut encoded = Vec::new(); // [steps] of [worlds, encoder_out], only for the dump
     for t in 0..steps {
         let obs = Tensor::from_slice(&buf.observations).view([worlds as i64, h, w, 3]);
         let rew = Tensor::from_slice(&buf.rewards);
@@ -54,6 +57,9 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             tch::no_grad(|| net.step(&obs, &Tensor::from_slice(&prev), &rew, &done, &state))?;
         state = next;
         features.push(state.core_h.to_kind(Kind::Double));
+        if dump {
+            encoded.push(tch::no_grad(|| net.encode(&obs)));
+        }
         let v: Vec<f64> = Vec::try_from(out.baseline.to_kind(Kind::Double))?;
         out.action.copy_data(&mut actions, worlds);
         lab.step(&actions, &mut buf)?;
@@ -73,6 +79,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         Tensor::write_npz(
             &[
                 ("features", features.to_kind(Kind::Float)),
+                ("encoder", Tensor::stack(&encoded, 1)),
                 ("returns", per_step(returns)),
                 ("values", values),
             ],

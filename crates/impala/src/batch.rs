@@ -5,7 +5,9 @@
 use agent::{AgentConfig, AuxLambdas, AuxSet, Batch, CoreState, NetSizes, Weighting};
 use tch::{Device, Kind, Tensor};
 
-use crate::config::{Aux, AuxScale, ExperimentConfig, NetSize, RewardClipping, Weights};
+use crate::config::{
+    native_bf16, Aux, AuxScale, ExperimentConfig, NetSize, RewardClipping, Weights,
+};
 use crate::trajectory::{StepSpec, Trajectory};
 
 /// The agent configuration of `cfg` on a task with `obs_h × obs_w` views and `map_size²` maps.
@@ -52,6 +54,7 @@ pub fn agent_config(
         rmsprop_decay: h.rmsprop_decay,
         rmsprop_epsilon: h.rmsprop_epsilon,
         rmsprop_momentum: h.rmsprop_momentum,
+        rmsprop_bias_correction: h.rmsprop_bias_correction,
         channels_last: cfg.net.channels_last,
         bf16: cfg.net.bf16,
         position_bias: cfg.net.position_bias,
@@ -61,6 +64,20 @@ pub fn agent_config(
         },
         ..AgentConfig::default()
     }
+}
+
+/// [`agent_config`] for acting with a trained network (eval, play, probes): bf16 only where this
+/// CPU computes it natively. A checkpoint trained with `net.bf16` on an AVX512-BF16 machine
+/// keeps its f32 weights; elsewhere oneDNN would emulate bf16 many times slower than f32.
+pub fn inference_config(
+    cfg: &ExperimentConfig,
+    obs_h: usize,
+    obs_w: usize,
+    map_size: usize,
+) -> AgentConfig {
+    let mut acfg = agent_config(cfg, obs_h, obs_w, map_size);
+    acfg.bf16 &= native_bf16();
+    acfg
 }
 
 /// Layer widths of the `tiny` network (tests and quick checks).
@@ -332,5 +349,20 @@ mod tests {
             1.0
         );
         assert!(batch.initial_state.pose.is_none());
+    }
+
+    #[test]
+    fn inference_uses_bf16_only_where_the_cpu_has_it() {
+        let mut cfg = ExperimentConfig::default();
+        for stored in [true, false] {
+            cfg.net.bf16 = stored;
+            assert_eq!(
+                agent_config(&cfg, 72, 96, 20).bf16,
+                stored,
+                "training keeps it"
+            );
+            let acting = inference_config(&cfg, 72, 96, 20);
+            assert_eq!(acting.bf16, stored && native_bf16(), "stored {stored}");
+        }
     }
 }

@@ -129,6 +129,10 @@ pub struct Hyper {
     pub rmsprop_epsilon: f64,
     /// RMSProp momentum; default 0.0.
     pub rmsprop_momentum: f64,
+    /// RMSProp's mean square starts at 0 and is divided by 1 − decay^t (Adam's bias
+    /// correction), so the first steps are ≈ lr like the later ones; default false (TF: it
+    /// starts at 1, and with summed losses the first steps are up to 10 × lr).
+    pub rmsprop_bias_correction: bool,
     /// Reward clipping; default `abs_one`.
     pub reward_clipping: RewardClipping,
     /// Scale of the auxiliary means against the RL sums; default `mean` (as written).
@@ -167,6 +171,7 @@ impl Default for Hyper {
             rmsprop_decay: 0.99,
             rmsprop_epsilon: 0.1,
             rmsprop_momentum: 0.0,
+            rmsprop_bias_correction: false,
             reward_clipping: RewardClipping::AbsOne,
             aux_scale: AuxScale::Mean,
             learn_alpha: true,
@@ -254,7 +259,8 @@ impl Default for Net {
     }
 }
 
-fn native_bf16() -> bool {
+/// Whether this CPU computes bf16 natively (AVX512-BF16), the default of `net.bf16`.
+pub fn native_bf16() -> bool {
     #[cfg(target_arch = "x86_64")]
     {
         std::arch::is_x86_feature_detected!("avx512bf16")
@@ -351,6 +357,7 @@ pub const FIELDS: &[(&str, &str)] = &[
     ("hyper.rmsprop_decay", "0 <= x < 1"),
     ("hyper.rmsprop_epsilon", "0 < x <= 10"),
     ("hyper.rmsprop_momentum", "0 <= x < 1"),
+    ("hyper.rmsprop_bias_correction", "true | false"),
     ("hyper.reward_clipping", "abs_one | soft_asymmetric"),
     ("hyper.aux_scale", "mean | thesis | sum"),
     ("hyper.learn_alpha", "true | false"),

@@ -70,7 +70,8 @@ impl CheckpointPilot {
         let config = ExperimentConfig::from_toml(&ckpt.meta.config)
             .map_err(|e| bad(&format!("the run configuration inside does not parse: {e}")))?;
         let obs = task.observation;
-        let cfg = impala::batch::agent_config(&config, obs.height, obs.width, task.local_map.size);
+        let cfg =
+            impala::batch::inference_config(&config, obs.height, obs.width, task.local_map.size);
         let mut vs = nn::VarStore::new(Device::Cpu);
         let net = Network::new(&vs.root(), &cfg).map_err(|e| bad(&e))?;
         agent::load_network(&mut vs, path).map_err(|e| {

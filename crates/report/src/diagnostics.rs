@@ -148,6 +148,15 @@ pub(crate) fn panels(records: &[LearnerRecord]) -> Vec<Panel> {
         3,
         window,
     ));
+    for (i, (tag, label)) in [
+        ("charts/live_core_units", "live core units"),
+        ("charts/live_encoder_units", "live encoder units"),
+    ]
+    .into_iter()
+    .enumerate()
+    {
+        policy.extend(series(records, tag, label, 4 + i, window));
+    }
     vec![
         Panel {
             title: "auxiliary losses (solid) against their marginals (dashed)".into(),
@@ -165,7 +174,7 @@ pub(crate) fn panels(records: &[LearnerRecord]) -> Vec<Panel> {
             log_y: true,
         },
         Panel {
-            title: "policy and value".into(),
+            title: "policy, value and live units (fraction varying over a batch)".into(),
             series: policy,
             log_y: false,
         },

@@ -118,7 +118,7 @@ impl CheckpointAgent {
                 path.display()
             ))
         })?;
-        let acfg = impala::batch::agent_config(
+        let acfg = impala::batch::inference_config(
             &config,
             task.observation.height,
             task.observation.width,

@@ -78,6 +78,13 @@ pub(super) fn prepare(cfg: &ExperimentConfig, resume: bool) -> Result<Prepared, 
         message: e.to_string(),
     })?;
     let device = device_of(cfg.device)?;
+    if cfg.net.bf16 && device == Device::Cpu && !crate::config::native_bf16() {
+        tracing::warn!(
+            "net.bf16 = true, but this CPU has no native bf16 (AVX512-BF16): the encoder's \
+             bf16 convolutions are emulated, many times slower than f32; to train in f32, pass \
+             --set net.bf16=false (a resumed run keeps its f32 weights either way)"
+        );
+    }
     let acfg = agent_config(
         cfg,
         task.observation.height,
