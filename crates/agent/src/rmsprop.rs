@@ -176,7 +176,10 @@ mod tests {
         }
         assert!(tf[0] > 9.9, "TF's first step is ≈ 10 lr: {tf:?}");
         for got in &corrected {
-            assert!((got - 100.0 / (1e4f64 + 0.1).sqrt()).abs() < 1e-9, "{corrected:?}");
+            assert!(
+                (got - 100.0 / (1e4f64 + 0.1).sqrt()).abs() < 1e-9,
+                "{corrected:?}"
+            );
         }
     }
 
