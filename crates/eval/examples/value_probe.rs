@@ -47,7 +47,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         vec![vec![0f64; steps]; worlds],
     );
     let mut features = Vec::with_capacity(steps); // [steps] of [worlds, core_hidden]
-    let dump = std::env::var_os("VALUE_PROBE_DUMP").is_some();
+    let dump = std::env::var_os("VALUE_PROBE_DUMP");
     let mut encoded = Vec::new(); // [steps] of [worlds, encoder_out], only for the dump
     for t in 0..steps {
         let obs = Tensor::from_slice(&buf.observations).view([worlds as i64, h, w, 3]);
@@ -57,7 +57,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             tch::no_grad(|| net.step(&obs, &Tensor::from_slice(&prev), &rew, &done, &state))?;
         state = next;
         features.push(state.core_h.to_kind(Kind::Double));
-        if dump {
+        if dump.is_some() {
             encoded.push(tch::no_grad(|| net.encode(&obs)));
         }
         let v: Vec<f64> = Vec::try_from(out.baseline.to_kind(Kind::Double))?;
@@ -73,7 +73,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let returns = report(&values, &rewards, discount);
     let features = Tensor::stack(&features, 1); // [worlds, steps, hidden]
     probe(&features, &returns);
-    if let Some(file) = std::env::var_os("VALUE_PROBE_DUMP") {
+    if let Some(file) = dump {
         let per_step = |x: Vec<f64>| Tensor::from_slice(&x).view([worlds as i64, steps as i64]);
         let values = per_step(values.concat());
         Tensor::write_npz(
