@@ -114,7 +114,11 @@ pub(crate) fn write(
         &Some(meta),
         &tmp,
     )
-    .map_err(|e| err(&tmp, e))?;
+    .map_err(|e| match e {
+        // Its Display is Debug ("IoError(Os { code: 28, … })"); the OS error reads better.
+        safetensors::SafeTensorError::IoError(io) => err(&tmp, io),
+        other => err(&tmp, other),
+    })?;
     std::fs::rename(&tmp, path).map_err(|e| err(path, e))
 }
 

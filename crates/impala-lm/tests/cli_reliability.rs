@@ -316,52 +316,75 @@ fn a_damaged_newest_checkpoint_is_skipped_by_eval_of_the_run_directory() {
     );
 }
 
-#[test]
-fn a_full_disk_names_the_file_keeps_the_previous_checkpoint_and_stops_cleanly() {
-    let dir = tempfile::tempdir().unwrap();
-    let out = dir.path().join("run");
+/// A 64-frame run in `out`; returns its checkpoint's bytes (large enough that each limit
+/// below refuses the next checkpoint).
+fn run_to_64_frames(out: &Path) -> Vec<u8> {
     let o = bin()
         .arg("train")
         .args(TINY)
         .args(["--frames", "64", "--out"])
-        .arg(&out)
+        .arg(out)
         .output()
         .unwrap();
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     let before = std::fs::read(out.join("checkpoints").join(ckpt_name(64))).unwrap();
     assert!(
         before.len() > 256 * 1024,
-        "the limit below must refuse a checkpoint"
+        "the limits below must refuse a checkpoint"
     );
-    // RLIMIT_FSIZE of 256 KiB: metrics and config fit, a checkpoint (≈ 0.5 MB) does not.
-    // SIGXFSZ ignored, so the write fails with EFBIG, as ENOSPC would on a full disk.
+    before
+}
+
+/// `train --resume` to 128 frames from a bash `setup` that sets a limit first, the binary
+/// started through `launcher` (empty, or e.g. `setpriv …`).
+fn resume_under(setup: &str, launcher: &str, out: &Path) -> Output {
     let script = format!(
-        "trap '' XFSZ; ulimit -f 256; exec \"$0\" train --resume --no-progress {} --frames 128 --out \"$1\"",
+        "{setup}; exec {launcher} \"$0\" train --resume --no-progress {} --frames 128 --out \"$1\"",
         EVERY_UPDATE.join(" ")
     );
-    let o = Command::new("bash")
+    Command::new("bash")
         .args(["-c", &script, env!("CARGO_BIN_EXE_impala-lm")])
-        .arg(&out)
+        .arg(out)
         .output()
-        .unwrap();
+        .unwrap()
+}
+
+/// The promise of a refused checkpoint write (RELIABILITY.md "Full disk"): exit 2, one error
+/// naming the file and `cause`, nothing half-written under a final name, no temp file, the
+/// previous checkpoint byte-identical, and a summary of the frames reached.
+fn assert_refused_checkpoint_write(o: &Output, out: &Path, before: &[u8], cause: &str) {
     let err = String::from_utf8_lossy(&o.stderr);
     assert_eq!(o.status.code(), Some(2), "{err}");
     assert!(
-        err.contains("ckpt-0000000000096") && err.contains("File too large"),
-        "the error names the file and the cause: {err}"
+        err.contains("ckpt-0000000000096") && err.contains(cause),
+        "the error names the file and the cause ({cause}): {err}"
     );
-    assert_eq!(err.matches("File too large").count(), 1, "said once: {err}");
-    // Nothing half-written under a final name, no temp file, the previous one untouched.
-    assert_eq!(checkpoints(&out), vec![ckpt_name(64)]);
+    assert_eq!(err.matches(cause).count(), 1, "said once: {err}");
+    assert!(
+        !err.contains("Os {"),
+        "the OS error as text, not Debug: {err}"
+    );
+    assert_eq!(checkpoints(out), vec![ckpt_name(64)]);
     assert_eq!(
         std::fs::read(out.join("checkpoints").join(ckpt_name(64))).unwrap(),
         before
     );
-    let s = summary(&out);
+    let s = summary(out);
     assert_eq!(
         (s["frames"].as_u64(), s["finished"].as_bool()),
         (Some(96), Some(false))
     );
+}
+
+#[test]
+fn a_full_disk_names_the_file_keeps_the_previous_checkpoint_and_stops_cleanly() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("run");
+    let before = run_to_64_frames(&out);
+    // RLIMIT_FSIZE of 256 KiB: metrics and config fit, a checkpoint (≈ 0.5 MB) does not.
+    // SIGXFSZ ignored, so the write fails with EFBIG, as ENOSPC would on a full disk.
+    let o = resume_under("trap '' XFSZ; ulimit -f 256", "", &out);
+    assert_refused_checkpoint_write(&o, &out, &before, "File too large");
     // With space again, the run resumes from the intact checkpoint.
     let (o, err) = resume(&out, "128");
     assert!(o.status.success(), "{err}");
@@ -370,6 +393,93 @@ fn a_full_disk_names_the_file_keeps_the_previous_checkpoint_and_stops_cleanly() 
         "{err}"
     );
     assert_eq!(assert_contiguous(&out), 4);
+}
+
+/// Unmounts the tmpfs when the test ends, however it ends.
+struct Mount(PathBuf);
+
+impl Drop for Mount {
+    fn drop(&mut self) {
+        let _ = Command::new("umount").arg(&self.0).status();
+    }
+}
+
+/// Bytes of the files under `dir`, each rounded up to whole 4 KiB pages (tmpfs's unit).
+fn paged_size(dir: &Path) -> u64 {
+    std::fs::read_dir(dir)
+        .unwrap()
+        .map(|e| {
+            let e = e.unwrap();
+            let m = e.metadata().unwrap();
+            if m.is_dir() {
+                paged_size(&e.path())
+            } else {
+                m.len().div_ceil(4096) * 4096
+            }
+        })
+        .sum()
+}
+
+#[test]
+fn a_real_full_tmpfs_gives_enospc_with_the_same_promise() {
+    let disk = tempfile::tempdir().unwrap();
+    let before = run_to_64_frames(&disk.path().join("run"));
+    let mnt = tempfile::tempdir().unwrap();
+    // The run plus 256 KiB: a metrics line fits, the next checkpoint (≈ 0.5 MB) does not.
+    let size = paged_size(disk.path()) + 256 * 1024;
+    let mounted = Command::new("mount")
+        .args(["-t", "tmpfs", "-o", &format!("size={size}"), "tmpfs"])
+        .arg(mnt.path())
+        .output()
+        .unwrap();
+    if !mounted.status.success() {
+        // Mounting needs CAP_SYS_ADMIN; the RLIMIT_FSIZE test above covers the logic there.
+        eprintln!(
+            "SKIPPED (cannot mount a tmpfs here): {}",
+            String::from_utf8_lossy(&mounted.stderr)
+        );
+        return;
+    }
+    let _mount = Mount(mnt.path().to_path_buf());
+    let copied = Command::new("cp")
+        .arg("-a")
+        .arg(disk.path().join("run"))
+        .arg(mnt.path())
+        .status()
+        .unwrap();
+    assert!(copied.success());
+    let out = mnt.path().join("run");
+    let o = resume_under("true", "", &out);
+    assert_refused_checkpoint_write(&o, &out, &before, "No space left on device");
+}
+
+#[test]
+fn a_read_only_checkpoint_directory_gives_eacces_with_the_same_promise() {
+    use std::os::unix::fs::PermissionsExt;
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("run");
+    let before = run_to_64_frames(&out);
+    // The run directory stays writable, its checkpoints directory is read-only. Root ignores
+    // permission bits, so as root the resume runs as `nobody` (setpriv), the run directory
+    // theirs and the checkpoints directory root's.
+    let ckpts = out.join("checkpoints");
+    std::fs::set_permissions(&ckpts, std::fs::Permissions::from_mode(0o555)).unwrap();
+    let launcher = if unsafe { libc::geteuid() } == 0 {
+        let nobody = 65534;
+        std::fs::set_permissions(dir.path(), std::fs::Permissions::from_mode(0o755)).unwrap();
+        let chowned = Command::new("chown")
+            .args(["-R", &format!("{nobody}:{nobody}")])
+            .arg(&out)
+            .status()
+            .unwrap();
+        assert!(chowned.success());
+        std::os::unix::fs::chown(&ckpts, Some(0), Some(0)).unwrap();
+        format!("setpriv --reuid={nobody} --regid={nobody} --clear-groups")
+    } else {
+        String::new()
+    };
+    let o = resume_under("true", &launcher, &out);
+    assert_refused_checkpoint_write(&o, &out, &before, "Permission denied");
 }
 
 /// A run whose updates turn non-finite from update 2 on (`fault`: the hidden flag that does
