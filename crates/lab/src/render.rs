@@ -24,6 +24,7 @@
 //! Theme texture indices are taken modulo 20.
 
 mod ray;
+mod strips;
 
 pub use ray::{cast_ray, WALL_THICKNESS};
 
@@ -159,6 +160,22 @@ fn side_of(facing: Facing) -> Side {
     }
 }
 
+/// A hit face's axes: the ray's components (normal, along) across and along the face.
+#[inline(always)]
+fn face_axes(facing: Facing, ray: (f32, f32)) -> (f32, f32) {
+    match facing {
+        Facing::East | Facing::West => (ray.0, ray.1),
+        Facing::North | Facing::South => (ray.1, ray.0),
+    }
+}
+
+/// Whether a face's texture u runs against its world coordinate (left-to-right on screen
+/// is increasing u on every face).
+#[inline(always)]
+fn mirrored(facing: Facing) -> bool {
+    matches!(facing, Facing::West | Facing::North)
+}
+
 /// The level the cell tables were built from (compared each frame: a few memcmps).
 #[derive(PartialEq)]
 struct SceneKey {
@@ -185,7 +202,8 @@ struct CellTable {
     /// S·S entries: wall texture index of an open cell.
     walls: Vec<u8>,
     /// 4·S·S entries (cell · 4 + side): light along that side's face, west→east or
-    /// south→north, at [`WALL_SAMPLES`] points.
+    /// south→north, at [`WALL_SAMPLES`] points; plus one spare entry, so that the AVX2
+    /// strips may read 4 bytes from any sample of any face ([`strips`]).
     wall_light: Vec<[u8; WALL_SAMPLES]>,
     /// 4·S·S entries: the picture on that face, or [`NO_DECAL`].
     decal: Vec<u8>,
@@ -246,7 +264,8 @@ impl CellTable {
         self.quads.clear();
         self.quads.resize(4 * side * side, 0);
         self.wall_light.clear();
-        self.wall_light.resize(4 * side * side, [0; WALL_SAMPLES]);
+        self.wall_light
+            .resize(4 * side * side + 1, [0; WALL_SAMPLES]);
         let q = 2 * side;
         for row in 0..grid.height {
             for col in 0..grid.width {
@@ -312,6 +331,12 @@ impl CellTable {
             };
             self.light(p, n, lights)
         })
+    }
+
+    /// Index of a hit's face in the per-face arrays (cell · 4 + side).
+    #[inline(always)]
+    fn face(&self, hit: &ray::Hit) -> usize {
+        self.index(hit.cell.0, hit.cell.1) * 4 + side_index(side_of(hit.facing))
     }
 
     #[inline(always)]
@@ -422,6 +447,20 @@ impl Columns {
         put(&mut self.dbase, s.dbase);
         put(&mut self.dmask, s.dmask);
         put(&mut self.az, s.az);
+    }
+
+    /// Stores column `c`'s decal rows (and, where it shows a decal, its decal texels); the
+    /// row pass reads the other decal fields only in rows d0..d1.
+    #[inline(always)]
+    fn set_decal(&mut self, c: usize, s: &Strip) {
+        self.d0[c] = s.d0;
+        self.d1[c] = s.d1;
+        if s.d0 < s.d1 {
+            self.dvv[c] = s.dvv;
+            self.ddv[c] = s.ddv;
+            self.dbase[c] = s.dbase;
+            self.dmask[c] = s.dmask;
+        }
     }
 }
 
@@ -542,6 +581,8 @@ pub struct Renderer {
     sky: std::sync::Arc<Panorama>,
     textures: &'static TextureSet,
     columns: Columns,
+    /// The column pass's ray hits, for the AVX2 strips.
+    hits: strips::Hits,
     cells: CellTable,
     /// Sprite (depth, index) pairs sorted far-to-near.
     order: Vec<(f32, u32)>,
@@ -585,6 +626,7 @@ impl Renderer {
             sky,
             textures,
             columns: Columns::new(width),
+            hits: strips::Hits::new(width),
             cells: CellTable::default(),
             order: Vec::with_capacity(64),
         }
@@ -635,52 +677,79 @@ impl Renderer {
             right: (sin, -cos),
             camera: *camera,
         };
-        self.cast_columns(&view);
+        self.cast_columns(&view, pass);
         self.compose(&view, out, pass);
         self.sprites(&view, sprites, out);
     }
 
     /// One ray per column: the wall strip's rows, texture column, mip and light, the decal
-    /// strip where the face has one, and the column's sky azimuth.
-    fn cast_columns(&mut self, view: &View) {
-        let f = self.focal;
+    /// strip where the face has one, and the column's sky azimuth. The rays are traced one
+    /// by one (the DDA branches per cell); with AVX2 the strips of 8 columns are then
+    /// computed at once from the recorded hits ([`strips`]), else column by column.
+    #[inline(never)]
+    fn cast_columns(&mut self, view: &View, pass: RowPass) {
         let eye = view.camera.z;
-        let p = 1usize << self.sky.log2;
-        let yaw = if view.camera.yaw_deg.is_finite() {
-            view.camera.yaw_deg
-        } else {
-            0.0
-        };
         let steps = 2 * (1usize << self.cells.shift) + 4;
         let origin = (view.camera.x, view.camera.y);
+        // Columns recorded for the AVX2 strips: whole groups of 8.
+        let simd_end = if strips::available(pass) {
+            self.width / LANES * LANES
+        } else {
+            0
+        };
         for c in 0..self.width {
             let s = self.col_slope[c];
-            // Azimuth in turns, wrapped to [0, 1) without fmod.
-            let turns = (yaw - self.col_angle[c]) * (1.0 / 360.0);
-            let az = (turns - turns.floor()) * p as f32;
-            let az = (az as i32).clamp(0, p as i32 - 1);
             let ray = (view.fwd.0 + s * view.right.0, view.fwd.1 + s * view.right.1);
             let cells = &self.cells;
             // SAFETY: `index` masks both coordinates to S − 1, so it is < S·S = sides.len().
             let sides = |x, y| unsafe { *cells.sides.get_unchecked(cells.index(x, y)) };
             // The map is enclosed by solid cells (the ring outside it included), so a face
             // is always found; None only for non-finite cameras.
-            let strip = match trace(sides, origin, ray, f32::INFINITY, steps) {
-                Some(hit) => self.wall_strip(&hit, ray, eye, f),
-                None => Strip {
-                    depth: f32::INFINITY,
-                    ..Strip::default()
-                },
-            };
-            self.columns.set(c, &Strip { az, ..strip });
+            let hit = trace(sides, origin, ray, f32::INFINITY, steps);
+            if c < simd_end {
+                let mut strip = Strip::default();
+                if let Some(hit) = &hit {
+                    self.hits.record(c, hit, ray, &self.cells);
+                    let face = self.cells.face(hit);
+                    self.decal_strip(&mut strip, hit, ray, face, eye);
+                } else {
+                    self.hits.record_none(c);
+                }
+                self.columns.set_decal(c, &strip);
+            } else {
+                let strip = match &hit {
+                    Some(hit) => self.wall_strip(hit, ray, eye),
+                    None => Strip {
+                        depth: f32::INFINITY,
+                        ..Strip::default()
+                    },
+                };
+                let az = self.azimuth(view.camera.yaw_deg, c);
+                self.columns.set(c, &Strip { az, ..strip });
+            }
+        }
+        if simd_end > 0 {
+            self.strips(view);
         }
         self.columns.find_decal_rows();
     }
 
-    /// A column's wall strip (and decal strip) from its ray's hit (`az` left 0).
+    /// Panorama column of column c's azimuth at heading `yaw_deg` (non-finite: 0).
     #[inline(always)]
-    fn wall_strip(&self, hit: &ray::Hit, ray: (f32, f32), eye: f32, f: f32) -> Strip {
-        let h = self.height;
+    fn azimuth(&self, yaw_deg: f32, c: usize) -> i32 {
+        let p = 1usize << self.sky.log2;
+        let yaw = if yaw_deg.is_finite() { yaw_deg } else { 0.0 };
+        // Azimuth in turns, wrapped to [0, 1) without fmod.
+        let turns = (yaw - self.col_angle[c]) * (1.0 / 360.0);
+        let az = (turns - turns.floor()) * p as f32;
+        (az as i32).clamp(0, p as i32 - 1)
+    }
+
+    /// A column's wall strip (and decal strip) from its ray's hit (`az` left 0); the
+    /// reference for the AVX2 strips ([`strips`]: same float operations in the same order).
+    #[inline(always)]
+    fn wall_strip(&self, hit: &ray::Hit, ray: (f32, f32), eye: f32) -> Strip {
+        let (h, f) = (self.height, self.focal);
         let half_h = h as f32 / 2.0;
         let cells = &self.cells;
         let mut s = Strip::default();
@@ -698,38 +767,49 @@ impl Renderer {
         // Across the face a column step moves t / (f·|r_n|) units, r_n the ray's component
         // along the face normal (the ray's forward component is 1); the mip follows the
         // geometric mean of both footprints, as on the floor.
-        let (normal, along_dir) = match hit.facing {
-            Facing::East | Facing::West => (ray.0, ray.1),
-            Facing::North | Facing::South => (ray.1, ray.0),
-        };
+        let (normal, _) = face_axes(hit.facing, ray);
         let level = mip_level((dv * dv / normal.abs()).sqrt());
         let size = TEX_SIZE >> level;
         let cells_along = hit.along / CELL_SIZE;
         let raw = cells_along - cells_along.floor();
         // Left-to-right on screen = increasing u on every face.
-        let mirrored = matches!(hit.facing, Facing::West | Facing::North);
-        let frac = if mirrored { 1.0 - raw } else { raw };
+        let frac = if mirrored(hit.facing) { 1.0 - raw } else { raw };
         let u = ((frac * size as f32) as i32).clamp(0, size as i32 - 1) as usize;
-        let cell = cells.index(hit.cell.0, hit.cell.1);
-        let wall = cells.walls[cell] as usize;
+        let wall = cells.walls[cells.index(hit.cell.0, hit.cell.1)] as usize;
         s.base = (wall * TEX_STRIDE + MIP_OFFSETS[level] + u * size) as i32;
         s.vmask = size as i32 - 1;
-        let face = cell * 4 + side_index(side_of(hit.facing));
+        let face = cells.face(hit);
         s.shade = face_light(&cells.wall_light[face], raw) as i32;
         // v (texels down from the top of the 100-high face) at row 0's centre, 16.16.
         let v0 = (WALL_HEIGHT - eye + (0.5 - half_h) / inv) * TEXELS_PER_UNIT;
         let scale = (65536u32 >> level) as f32; // 65536 / 2^level, exactly
         s.v = (v0 * scale) as i32;
         s.dv = (dv * scale) as i32;
-        let picture = cells.decal[face];
-        if picture != NO_DECAL {
-            let cell_start = cells_along.floor() * CELL_SIZE;
-            let strip = DecalStrip::new(t, hit.along - cell_start, normal, along_dir, mirrored);
-            if let Some(strip) = strip {
-                strip.write(&mut s, picture as usize, eye, f, h);
-            }
-        }
+        self.decal_strip(&mut s, hit, ray, face, eye);
         s
+    }
+
+    /// Writes the decal strip of a hit on face `face` into `s`, if the face has a picture
+    /// and the ray meets it (else leaves `s`'s decal fields as they are).
+    #[inline(always)]
+    fn decal_strip(&self, s: &mut Strip, hit: &ray::Hit, ray: (f32, f32), face: usize, eye: f32) {
+        let picture = self.cells.decal[face];
+        if picture == NO_DECAL {
+            return;
+        }
+        let t = hit.t.max(1e-3);
+        let (normal, along_dir) = face_axes(hit.facing, ray);
+        let cell_start = (hit.along / CELL_SIZE).floor() * CELL_SIZE;
+        let strip = DecalStrip::new(
+            t,
+            hit.along - cell_start,
+            normal,
+            along_dir,
+            mirrored(hit.facing),
+        );
+        if let Some(strip) = strip {
+            strip.write(s, picture as usize, eye, self.focal, self.height);
+        }
     }
 
     /// The floor under row r (r ≥ sky_rows).
@@ -824,6 +904,7 @@ impl Renderer {
     /// AVX2 row pass: 8 pixels per step, masked gathers for wall, decal, floor and sky texels.
     #[cfg(all(target_arch = "x86_64", target_feature = "avx2"))]
     #[target_feature(enable = "avx2")]
+    #[inline(never)]
     unsafe fn compose_avx2(&mut self, view: &View, out: &mut [u8]) {
         use std::arch::x86_64::*;
         let w = self.width;
@@ -1197,6 +1278,7 @@ impl Renderer {
 
     /// Apples as camera-facing billboards, far to near, hidden behind nearer walls, lit by
     /// the floor light under them (Quake III lights item models from the map's light grid).
+    #[inline(never)]
     fn sprites(&mut self, view: &View, sprites: &[Sprite], out: &mut [u8]) {
         let (w, h, f) = (self.width, self.height, self.focal);
         let (half_w, half_h) = (w as f32 / 2.0, h as f32 / 2.0);
