@@ -24,6 +24,7 @@
 //! Theme texture indices are taken modulo 20.
 
 mod ray;
+mod rows_avx2;
 mod strips;
 
 pub use ray::{cast_ray, WALL_THICKNESS};
@@ -453,13 +454,16 @@ impl Columns {
     /// row pass reads the other decal fields only in rows d0..d1.
     #[inline(always)]
     fn set_decal(&mut self, c: usize, s: &Strip) {
-        self.d0[c] = s.d0;
-        self.d1[c] = s.d1;
+        assert!(c < self.depth.len());
+        // SAFETY: every array has depth.len() entries (`Columns::new`, never resized).
+        let put = |a: &mut Vec<i32>, x: i32| unsafe { *a.get_unchecked_mut(c) = x };
+        put(&mut self.d0, s.d0);
+        put(&mut self.d1, s.d1);
         if s.d0 < s.d1 {
-            self.dvv[c] = s.dvv;
-            self.ddv[c] = s.ddv;
-            self.dbase[c] = s.dbase;
-            self.dmask[c] = s.dmask;
+            put(&mut self.dvv, s.dvv);
+            put(&mut self.ddv, s.ddv);
+            put(&mut self.dbase, s.dbase);
+            put(&mut self.dmask, s.dmask);
         }
     }
 }
@@ -899,199 +903,6 @@ impl Renderer {
                 out[(r * w + c) * 3..][..3].copy_from_slice(&textures::unpack(px));
             }
         }
-    }
-
-    /// AVX2 row pass: 8 pixels per step, masked gathers for wall, decal, floor and sky texels.
-    #[cfg(all(target_arch = "x86_64", target_feature = "avx2"))]
-    #[target_feature(enable = "avx2")]
-    #[inline(never)]
-    unsafe fn compose_avx2(&mut self, view: &View, out: &mut [u8]) {
-        use std::arch::x86_64::*;
-        let w = self.width;
-        let tex = self.textures;
-        let (walls, floors, decals) = (
-            tex.walls.as_ptr() as *const i32,
-            tex.floors.as_ptr() as *const i32,
-            tex.decals.as_ptr() as *const i32,
-        );
-        let sky_texels = self.sky.texels.as_ptr() as *const i32;
-        let (sky_row, pw) = (self.sky_row.as_ptr(), self.columns.az.len());
-        let quads = self.cells.quads.as_ptr() as *const i32;
-        // Moved out (no allocation) so that `floor_row` may borrow `self`; put back below.
-        let mut columns = std::mem::take(&mut self.columns);
-        let cols = &mut columns;
-        let qshift = _mm_cvtsi32_si128(self.cells.shift as i32 + 1);
-        let qmask = _mm256_set1_epi32((2i32 << self.cells.shift) - 1);
-        let lane = _mm256_setr_epi32(0, 1, 2, 3, 4, 5, 6, 7);
-        let byte = _mm256_set1_epi32(0xFF);
-        let six = _mm256_set1_epi32(0x3F);
-        // `shade` on 8 texels at once (same integer ops).
-        let shade8 = |texel: __m256i, s: __m256i| {
-            let rb_mask = _mm256_set1_epi32(0x00FF_00FF);
-            let g_mask = _mm256_set1_epi32(0x0000_FF00);
-            let rb =
-                _mm256_srli_epi32::<8>(_mm256_mullo_epi32(_mm256_and_si256(texel, rb_mask), s));
-            let g = _mm256_srli_epi32::<8>(_mm256_mullo_epi32(_mm256_and_si256(texel, g_mask), s));
-            _mm256_or_si256(_mm256_and_si256(rb, rb_mask), _mm256_and_si256(g, g_mask))
-        };
-        // `bilinear` on 8 quads at once (same integer ops).
-        let bilinear8 = |e: __m256i, fu: __m256i, fv: __m256i| {
-            let a = _mm256_and_si256(e, six);
-            let b = _mm256_and_si256(_mm256_srli_epi32::<6>(e), six);
-            let c = _mm256_and_si256(_mm256_srli_epi32::<12>(e), six);
-            let d = _mm256_and_si256(_mm256_srli_epi32::<18>(e), six);
-            let bottom = _mm256_add_epi32(
-                _mm256_slli_epi32::<8>(a),
-                _mm256_mullo_epi32(_mm256_sub_epi32(b, a), fu),
-            );
-            let top = _mm256_add_epi32(
-                _mm256_slli_epi32::<8>(c),
-                _mm256_mullo_epi32(_mm256_sub_epi32(d, c), fu),
-            );
-            _mm256_srai_epi32::<14>(_mm256_add_epi32(
-                _mm256_slli_epi32::<8>(bottom),
-                _mm256_mullo_epi32(_mm256_sub_epi32(top, bottom), fv),
-            ))
-        };
-        // One load for 8 lanes when the first and last share an index (the indices are
-        // monotone in c, so then all do), a gather otherwise.
-        let fetch = |base: *const i32, idx: __m256i| {
-            let first = _mm256_cvtsi256_si32(idx);
-            if first == _mm256_extract_epi32::<7>(idx) {
-                _mm256_set1_epi32(*base.add(first as usize))
-            } else {
-                _mm256_i32gather_epi32::<4>(base, idx)
-            }
-        };
-        // Per 128-bit lane: bytes R,G,B of its 4 pixels first, then 4 spare bytes; the
-        // permute then joins the two lanes' 12 bytes into 24 contiguous ones.
-        let pack3 = _mm256_setr_epi8(
-            0, 1, 2, 4, 5, 6, 8, 9, 10, 12, 13, 14, -1, -1, -1, -1, 0, 1, 2, 4, 5, 6, 8, 9, 10, 12,
-            13, 14, -1, -1, -1, -1,
-        );
-        let join = _mm256_setr_epi32(0, 1, 2, 4, 5, 6, 3, 7);
-        let fifteen = _mm_cvtsi32_si128(15);
-        for r in 0..self.height {
-            let floor = (r >= self.sky_rows).then(|| self.floor_row(view, r));
-            let rv = _mm256_set1_epi32(r as i32);
-            let (mut fx, mut fy, dfx8, dfy8, fmisc) = match &floor {
-                Some(fr) => (
-                    _mm256_add_epi32(
-                        _mm256_set1_epi32(fr.fx),
-                        _mm256_mullo_epi32(lane, _mm256_set1_epi32(fr.dfx)),
-                    ),
-                    _mm256_add_epi32(
-                        _mm256_set1_epi32(fr.fy),
-                        _mm256_mullo_epi32(lane, _mm256_set1_epi32(fr.dfy)),
-                    ),
-                    _mm256_set1_epi32(fr.dfx.wrapping_mul(LANES as i32)),
-                    _mm256_set1_epi32(fr.dfy.wrapping_mul(LANES as i32)),
-                    Some((
-                        _mm_cvtsi32_si128(fr.ushift),
-                        _mm256_set1_epi32(fr.umask),
-                        _mm_cvtsi32_si128(fr.vshift),
-                        _mm256_set1_epi32(fr.off),
-                    )),
-                ),
-                None => {
-                    let z = _mm256_setzero_si256();
-                    (z, z, z, z, None)
-                }
-            };
-            let row = out.as_mut_ptr().add(r * w * 3);
-            for c in (0..w.div_ceil(LANES)).map(|i| i * LANES) {
-                // SAFETY (all loads below): the column arrays hold w rounded up to 8 entries.
-                let ld = |v: &Vec<i32>| _mm256_loadu_si256(v.as_ptr().add(c) as *const __m256i);
-                let (r0, r1) = (ld(&cols.r0), ld(&cols.r1));
-                // Wall iff r0 ≤ r < r1.
-                let wall =
-                    _mm256_andnot_si256(_mm256_cmpgt_epi32(r0, rv), _mm256_cmpgt_epi32(r1, rv));
-                let wall_bits = _mm256_movemask_ps(_mm256_castsi256_ps(wall));
-                let mut px = _mm256_setzero_si256();
-                if let Some((ushift, umask, vshift, off)) = fmisc {
-                    if wall_bits != 0xFF {
-                        let quad = _mm256_or_si256(
-                            _mm256_sll_epi32(
-                                _mm256_and_si256(_mm256_sra_epi32(fy, fifteen), qmask),
-                                qshift,
-                            ),
-                            _mm256_and_si256(_mm256_sra_epi32(fx, fifteen), qmask),
-                        );
-                        // SAFETY: quad < 4·S·S = quads.len() (both coordinates masked).
-                        let corners = fetch(quads, quad);
-                        let base =
-                            _mm256_slli_epi32::<{ FLOOR_STRIDE_LOG2 as i32 }>(_mm256_srli_epi32::<
-                                24,
-                            >(
-                                corners
-                            ));
-                        let fu = _mm256_and_si256(_mm256_srai_epi32::<7>(fx), byte);
-                        let fv = _mm256_and_si256(_mm256_srai_epi32::<7>(fy), byte);
-                        let light = bilinear8(corners, fu, fv);
-                        let u = _mm256_and_si256(_mm256_sra_epi32(fx, ushift), umask);
-                        let tv = _mm256_and_si256(_mm256_sra_epi32(fy, ushift), umask);
-                        let t = _mm256_add_epi32(
-                            _mm256_add_epi32(base, off),
-                            _mm256_or_si256(_mm256_sll_epi32(tv, vshift), u),
-                        );
-                        // SAFETY: base is a floor texture's start and the offset lies inside its mip.
-                        px = shade8(_mm256_i32gather_epi32::<4>(floors, t), light);
-                    }
-                    fx = _mm256_add_epi32(fx, dfx8);
-                    fy = _mm256_add_epi32(fy, dfy8);
-                } else if wall_bits != 0xFF {
-                    // SAFETY: row r < sky_rows of the padded table.
-                    let sky_row = _mm256_loadu_si256(sky_row.add(r * pw + c) as *const __m256i);
-                    let idx = _mm256_or_si256(sky_row, ld(&cols.az));
-                    // SAFETY: row < rows and az < P, so idx < rows · P = texels.len().
-                    px = _mm256_i32gather_epi32::<4>(sky_texels, idx);
-                }
-                if wall_bits != 0 {
-                    let v = _mm256_add_epi32(ld(&cols.v), _mm256_mullo_epi32(rv, ld(&cols.dv)));
-                    let t = _mm256_add_epi32(
-                        ld(&cols.base),
-                        _mm256_and_si256(_mm256_srai_epi32::<16>(v), ld(&cols.vmask)),
-                    );
-                    // SAFETY: for wall lanes, base + (v & vmask) lies inside the column's mip;
-                    // other lanes are not loaded (mask).
-                    let mut texel = _mm256_mask_i32gather_epi32::<4>(px, walls, t, wall);
-                    if cols.decal_in_row(c / LANES, r as i32) {
-                        let (d0, d1) = (ld(&cols.d0), ld(&cols.d1));
-                        let shown = _mm256_andnot_si256(
-                            _mm256_cmpgt_epi32(d0, rv),
-                            _mm256_cmpgt_epi32(d1, rv),
-                        );
-                        let decal = _mm256_and_si256(wall, shown);
-                        let dvv =
-                            _mm256_add_epi32(ld(&cols.dvv), _mm256_mullo_epi32(rv, ld(&cols.ddv)));
-                        let dt = _mm256_add_epi32(
-                            ld(&cols.dbase),
-                            _mm256_and_si256(_mm256_srai_epi32::<16>(dvv), ld(&cols.dmask)),
-                        );
-                        // SAFETY: for decal lanes, dbase + (dv & dmask) lies inside the
-                        // column's decal mip; other lanes are not loaded.
-                        texel = _mm256_mask_i32gather_epi32::<4>(texel, decals, dt, decal);
-                    }
-                    px = _mm256_blendv_epi8(px, shade8(texel, ld(&cols.shade)), wall);
-                }
-                let bytes = _mm256_permutevar8x32_epi32(_mm256_shuffle_epi8(px, pack3), join);
-                let dst = row.add(3 * c);
-                if c + LANES <= w {
-                    // SAFETY: pixels c..c+8 of row r: 24 bytes inside `out`.
-                    _mm_storeu_si128(dst as *mut __m128i, _mm256_castsi256_si128(bytes));
-                    _mm_storel_epi64(
-                        dst.add(16) as *mut __m128i,
-                        _mm256_extracti128_si256::<1>(bytes),
-                    );
-                } else {
-                    let mut tmp = [0u8; 32];
-                    _mm256_storeu_si256(tmp.as_mut_ptr() as *mut __m256i, bytes);
-                    // SAFETY: the row's last w − c pixels.
-                    std::ptr::copy_nonoverlapping(tmp.as_ptr(), dst, 3 * (w - c));
-                }
-            }
-        }
-        self.columns = columns;
     }
 
     /// AVX-512 row pass: [`Renderer::compose_avx2`] with 16 pixels per step, mask registers

@@ -62,20 +62,35 @@ impl Hits {
     /// Records column `c`'s hit.
     #[inline(always)]
     pub(super) fn record(&mut self, c: usize, hit: &ray::Hit, ray: (f32, f32), cells: &CellTable) {
-        let wall = cells.walls[cells.index(hit.cell.0, hit.cell.1)] as usize;
-        self.t[c] = hit.t;
-        self.along[c] = hit.along;
-        self.normal[c] = face_axes(hit.facing, ray).0;
-        self.mirrored[c] = -(mirrored(hit.facing) as i32);
-        self.wall[c] = (wall * TEX_STRIDE) as i32;
-        self.light[c] = (cells.face(hit) * std::mem::size_of::<[u8; super::WALL_SAMPLES]>()) as i32;
-        self.valid[c] = -1;
+        let cell = cells.index(hit.cell.0, hit.cell.1);
+        let wall = cells.walls[cell] as usize;
+        let face = cells.face(hit);
+        let floats = (hit.t, hit.along, face_axes(hit.facing, ray).0);
+        let mirrored = -(mirrored(hit.facing) as i32);
+        let light = (face * std::mem::size_of::<[u8; super::WALL_SAMPLES]>()) as i32;
+        self.put(c, floats, [mirrored, (wall * TEX_STRIDE) as i32, light, -1]);
     }
 
     /// Records that column `c`'s ray found no face: harmless inputs, no strip.
     pub(super) fn record_none(&mut self, c: usize) {
-        (self.t[c], self.along[c], self.normal[c]) = (1.0, 0.0, 1.0);
-        (self.mirrored[c], self.wall[c], self.light[c], self.valid[c]) = (0, 0, 0, 0);
+        self.put(c, (1.0, 0.0, 1.0), [0; 4]);
+    }
+
+    /// Stores column `c`'s (t, along, normal) and [mirrored, wall, light, valid], one
+    /// bounds check for all.
+    #[inline(always)]
+    fn put(&mut self, c: usize, (t, along, normal): (f32, f32, f32), ints: [i32; 4]) {
+        assert!(c < self.t.len());
+        // SAFETY: every array has t.len() entries (`Hits::new`, never resized).
+        unsafe {
+            *self.t.get_unchecked_mut(c) = t;
+            *self.along.get_unchecked_mut(c) = along;
+            *self.normal.get_unchecked_mut(c) = normal;
+            *self.mirrored.get_unchecked_mut(c) = ints[0];
+            *self.wall.get_unchecked_mut(c) = ints[1];
+            *self.light.get_unchecked_mut(c) = ints[2];
+            *self.valid.get_unchecked_mut(c) = ints[3];
+        }
     }
 }
 

@@ -1,0 +1,283 @@
+//! The AVX2 row pass: 8 pixels per step, masked gathers for wall, decal, floor and sky
+//! texels; the same integer operations (and bytes) as [`Renderer::compose_scalar`].
+//!
+//! One loop per row kind — sky rows above the horizon, floor rows below — so the 8-pixel
+//! step tests neither the row kind nor, in whole groups, the end of the row; the wall
+//! overlay ([`Renderer::wall8`]) is shared by both.
+
+#![cfg(all(target_arch = "x86_64", target_feature = "avx2"))]
+
+use super::{FloorRow, Renderer, View, FLOOR_STRIDE_LOG2, LANES};
+use std::arch::x86_64::*;
+
+/// The floor of one row, 8 columns at a time: the 16.16 cell coordinates of the current 8
+/// columns, their step per group, and the row's mip addressing.
+struct Floor8 {
+    fx: __m256i,
+    fy: __m256i,
+    dfx: __m256i,
+    dfy: __m256i,
+    ushift: __m128i,
+    umask: __m256i,
+    vshift: __m128i,
+    off: __m256i,
+}
+
+impl Renderer {
+    /// The AVX2 row pass (see the module doc).
+    #[target_feature(enable = "avx2")]
+    #[inline(never)]
+    pub(super) unsafe fn compose_avx2(&self, view: &View, out: &mut [u8]) {
+        let w = self.width;
+        assert!(out.len() >= w * self.height * 3);
+        for r in 0..self.sky_rows {
+            // SAFETY: row r < H of `out` (asserted above).
+            self.sky_row_avx2(r, out.as_mut_ptr().add(r * w * 3));
+        }
+        for r in self.sky_rows..self.height {
+            let fr = self.floor_row(view, r);
+            // SAFETY: as above.
+            self.floor_row_avx2(r, &fr, out.as_mut_ptr().add(r * w * 3));
+        }
+    }
+
+    /// Sky row r (< sky_rows) into `row` (3 W bytes).
+    #[target_feature(enable = "avx2")]
+    unsafe fn sky_row_avx2(&self, r: usize, row: *mut u8) {
+        let rv = _mm256_set1_epi32(r as i32);
+        let sky_texels = self.sky.texels.as_ptr() as *const i32;
+        // SAFETY: row r < sky_rows of the padded table.
+        let sky_row = self.sky_row.as_ptr().add(r * self.columns.az.len());
+        let az = self.columns.az.as_ptr();
+        let group = |c: usize| {
+            let (wall, bits) = self.wall_mask8(c, rv);
+            let mut px = _mm256_setzero_si256();
+            if bits != 0xFF {
+                // SAFETY: the padded tables hold W rounded up to 8 entries per row.
+                let idx = _mm256_or_si256(load(sky_row.add(c)), load(az.add(c)));
+                // SAFETY: row < rows and az < P, so idx < rows · P = texels.len().
+                px = _mm256_i32gather_epi32::<4>(sky_texels, idx);
+            }
+            if bits != 0 {
+                px = self.wall8(c, r as i32, rv, wall, px);
+            }
+            px
+        };
+        let full = self.width / LANES;
+        for g in 0..full {
+            store8(row, g * LANES, group(g * LANES));
+        }
+        if full * LANES < self.width {
+            store_tail(row, full * LANES, self.width, group(full * LANES));
+        }
+    }
+
+    /// Floor row r (≥ sky_rows) with floor `fr` into `row` (3 W bytes).
+    #[target_feature(enable = "avx2")]
+    unsafe fn floor_row_avx2(&self, r: usize, fr: &FloorRow, row: *mut u8) {
+        let rv = _mm256_set1_epi32(r as i32);
+        let lane = _mm256_setr_epi32(0, 1, 2, 3, 4, 5, 6, 7);
+        let mut floor = Floor8 {
+            fx: _mm256_add_epi32(
+                _mm256_set1_epi32(fr.fx),
+                _mm256_mullo_epi32(lane, _mm256_set1_epi32(fr.dfx)),
+            ),
+            fy: _mm256_add_epi32(
+                _mm256_set1_epi32(fr.fy),
+                _mm256_mullo_epi32(lane, _mm256_set1_epi32(fr.dfy)),
+            ),
+            dfx: _mm256_set1_epi32(fr.dfx.wrapping_mul(LANES as i32)),
+            dfy: _mm256_set1_epi32(fr.dfy.wrapping_mul(LANES as i32)),
+            ushift: _mm_cvtsi32_si128(fr.ushift),
+            umask: _mm256_set1_epi32(fr.umask),
+            vshift: _mm_cvtsi32_si128(fr.vshift),
+            off: _mm256_set1_epi32(fr.off),
+        };
+        let mut group = |c: usize| {
+            let (wall, bits) = self.wall_mask8(c, rv);
+            let mut px = _mm256_setzero_si256();
+            if bits != 0xFF {
+                px = self.floor8(&floor);
+            }
+            floor.fx = _mm256_add_epi32(floor.fx, floor.dfx);
+            floor.fy = _mm256_add_epi32(floor.fy, floor.dfy);
+            if bits != 0 {
+                px = self.wall8(c, r as i32, rv, wall, px);
+            }
+            px
+        };
+        let full = self.width / LANES;
+        for g in 0..full {
+            store8(row, g * LANES, group(g * LANES));
+        }
+        if full * LANES < self.width {
+            store_tail(row, full * LANES, self.width, group(full * LANES));
+        }
+    }
+
+    /// Columns c..c + 8 showing wall in row `rv` (r0 ≤ r < r1): lane mask and its 8 bits.
+    #[target_feature(enable = "avx2")]
+    #[inline]
+    unsafe fn wall_mask8(&self, c: usize, rv: __m256i) -> (__m256i, i32) {
+        let cols = &self.columns;
+        // SAFETY: the column arrays hold W rounded up to 8 entries.
+        let (r0, r1) = (load(cols.r0.as_ptr().add(c)), load(cols.r1.as_ptr().add(c)));
+        let wall = _mm256_andnot_si256(_mm256_cmpgt_epi32(r0, rv), _mm256_cmpgt_epi32(r1, rv));
+        (wall, _mm256_movemask_ps(_mm256_castsi256_ps(wall)))
+    }
+
+    /// Floor texels of 8 columns, lit by the quads' bilinear light.
+    #[target_feature(enable = "avx2")]
+    #[inline]
+    unsafe fn floor8(&self, f: &Floor8) -> __m256i {
+        let shift = self.cells.shift as i32;
+        let qmask = _mm256_set1_epi32((2i32 << shift) - 1);
+        let (qy, qx) = (_mm256_srai_epi32::<15>(f.fy), _mm256_srai_epi32::<15>(f.fx));
+        let quad = _mm256_or_si256(
+            _mm256_sll_epi32(_mm256_and_si256(qy, qmask), _mm_cvtsi32_si128(shift + 1)),
+            _mm256_and_si256(qx, qmask),
+        );
+        // SAFETY: quad < 4·S·S = quads.len() (both coordinates masked).
+        let corners = fetch(self.cells.quads.as_ptr() as *const i32, quad);
+        let base =
+            _mm256_slli_epi32::<{ FLOOR_STRIDE_LOG2 as i32 }>(_mm256_srli_epi32::<24>(corners));
+        let byte = _mm256_set1_epi32(0xFF);
+        let fu = _mm256_and_si256(_mm256_srai_epi32::<7>(f.fx), byte);
+        let fv = _mm256_and_si256(_mm256_srai_epi32::<7>(f.fy), byte);
+        let light = bilinear8(corners, fu, fv);
+        let u = _mm256_and_si256(_mm256_sra_epi32(f.fx, f.ushift), f.umask);
+        let tv = _mm256_and_si256(_mm256_sra_epi32(f.fy, f.ushift), f.umask);
+        let t = _mm256_add_epi32(
+            _mm256_add_epi32(base, f.off),
+            _mm256_or_si256(_mm256_sll_epi32(tv, f.vshift), u),
+        );
+        let floors = self.textures.floors.as_ptr() as *const i32;
+        // SAFETY: base is a floor texture's start and the offset lies inside its mip.
+        shade8(_mm256_i32gather_epi32::<4>(floors, t), light)
+    }
+
+    /// `px` with the wall (and decal) texels of columns c..c + 8 in the lanes of `wall`
+    /// (row r; `rv` = r in every lane).
+    #[target_feature(enable = "avx2")]
+    #[inline]
+    unsafe fn wall8(&self, c: usize, r: i32, rv: __m256i, wall: __m256i, px: __m256i) -> __m256i {
+        let cols = &self.columns;
+        // SAFETY (all loads): the column arrays hold W rounded up to 8 entries.
+        let ld = |v: &Vec<i32>| load(v.as_ptr().add(c));
+        let v = _mm256_add_epi32(ld(&cols.v), _mm256_mullo_epi32(rv, ld(&cols.dv)));
+        let t = _mm256_add_epi32(
+            ld(&cols.base),
+            _mm256_and_si256(_mm256_srai_epi32::<16>(v), ld(&cols.vmask)),
+        );
+        let walls = self.textures.walls.as_ptr() as *const i32;
+        // SAFETY: for wall lanes, base + (v & vmask) lies inside the column's mip; other
+        // lanes are not loaded (mask).
+        let mut texel = _mm256_mask_i32gather_epi32::<4>(px, walls, t, wall);
+        if cols.decal_in_row(c / LANES, r) {
+            let (d0, d1) = (ld(&cols.d0), ld(&cols.d1));
+            let shown = _mm256_andnot_si256(_mm256_cmpgt_epi32(d0, rv), _mm256_cmpgt_epi32(d1, rv));
+            let decal = _mm256_and_si256(wall, shown);
+            let dv = _mm256_add_epi32(ld(&cols.dvv), _mm256_mullo_epi32(rv, ld(&cols.ddv)));
+            let dt = _mm256_add_epi32(
+                ld(&cols.dbase),
+                _mm256_and_si256(_mm256_srai_epi32::<16>(dv), ld(&cols.dmask)),
+            );
+            let decals = self.textures.decals.as_ptr() as *const i32;
+            // SAFETY: for decal lanes, dbase + (dv & dmask) lies inside the column's decal
+            // mip; other lanes are not loaded.
+            texel = _mm256_mask_i32gather_epi32::<4>(texel, decals, dt, decal);
+        }
+        _mm256_blendv_epi8(px, shade8(texel, ld(&cols.shade)), wall)
+    }
+}
+
+/// 8 i32 from `p` (unaligned).
+#[target_feature(enable = "avx2")]
+#[inline]
+unsafe fn load(p: *const i32) -> __m256i {
+    _mm256_loadu_si256(p as *const __m256i)
+}
+
+/// [`super::shade`] on 8 texels (same integer operations).
+#[target_feature(enable = "avx2")]
+#[inline]
+unsafe fn shade8(texel: __m256i, s: __m256i) -> __m256i {
+    let rb_mask = _mm256_set1_epi32(0x00FF_00FF);
+    let g_mask = _mm256_set1_epi32(0x0000_FF00);
+    let rb = _mm256_srli_epi32::<8>(_mm256_mullo_epi32(_mm256_and_si256(texel, rb_mask), s));
+    let g = _mm256_srli_epi32::<8>(_mm256_mullo_epi32(_mm256_and_si256(texel, g_mask), s));
+    _mm256_or_si256(_mm256_and_si256(rb, rb_mask), _mm256_and_si256(g, g_mask))
+}
+
+/// [`super::bilinear`] on 8 quad entries (same integer operations).
+#[target_feature(enable = "avx2")]
+#[inline]
+unsafe fn bilinear8(e: __m256i, fu: __m256i, fv: __m256i) -> __m256i {
+    let six = _mm256_set1_epi32(0x3F);
+    let a = _mm256_and_si256(e, six);
+    let b = _mm256_and_si256(_mm256_srli_epi32::<6>(e), six);
+    let c = _mm256_and_si256(_mm256_srli_epi32::<12>(e), six);
+    let d = _mm256_and_si256(_mm256_srli_epi32::<18>(e), six);
+    let bottom = _mm256_add_epi32(
+        _mm256_slli_epi32::<8>(a),
+        _mm256_mullo_epi32(_mm256_sub_epi32(b, a), fu),
+    );
+    let top = _mm256_add_epi32(
+        _mm256_slli_epi32::<8>(c),
+        _mm256_mullo_epi32(_mm256_sub_epi32(d, c), fu),
+    );
+    _mm256_srai_epi32::<14>(_mm256_add_epi32(
+        _mm256_slli_epi32::<8>(bottom),
+        _mm256_mullo_epi32(_mm256_sub_epi32(top, bottom), fv),
+    ))
+}
+
+/// `base[idx]` per lane: one load when the first and last lane share an index (the
+/// indices are monotone in c, so then all do), a gather otherwise.
+#[target_feature(enable = "avx2")]
+#[inline]
+unsafe fn fetch(base: *const i32, idx: __m256i) -> __m256i {
+    let first = _mm256_cvtsi256_si32(idx);
+    if first == _mm256_extract_epi32::<7>(idx) {
+        _mm256_set1_epi32(*base.add(first as usize))
+    } else {
+        _mm256_i32gather_epi32::<4>(base, idx)
+    }
+}
+
+/// Packs 8 texels to 24 RGB bytes: per 128-bit lane, bytes R, G, B of its 4 pixels first
+/// (then 4 spare), and a permute joins the two lanes' 12 bytes.
+#[target_feature(enable = "avx2")]
+#[inline]
+unsafe fn pack8(px: __m256i) -> __m256i {
+    let pack3 = _mm256_setr_epi8(
+        0, 1, 2, 4, 5, 6, 8, 9, 10, 12, 13, 14, -1, -1, -1, -1, 0, 1, 2, 4, 5, 6, 8, 9, 10, 12, 13,
+        14, -1, -1, -1, -1,
+    );
+    let join = _mm256_setr_epi32(0, 1, 2, 4, 5, 6, 3, 7);
+    _mm256_permutevar8x32_epi32(_mm256_shuffle_epi8(px, pack3), join)
+}
+
+/// Stores pixels c..c + 8 of a row (all inside it).
+#[target_feature(enable = "avx2")]
+#[inline]
+unsafe fn store8(row: *mut u8, c: usize, px: __m256i) {
+    let bytes = pack8(px);
+    let dst = row.add(3 * c);
+    // SAFETY: pixels c..c + 8 of the row: 24 bytes inside `out` (caller).
+    _mm_storeu_si128(dst as *mut __m128i, _mm256_castsi256_si128(bytes));
+    _mm_storel_epi64(
+        dst.add(16) as *mut __m128i,
+        _mm256_extracti128_si256::<1>(bytes),
+    );
+}
+
+/// Stores pixels c..w of a row (fewer than 8).
+#[target_feature(enable = "avx2")]
+#[inline]
+unsafe fn store_tail(row: *mut u8, c: usize, w: usize, px: __m256i) {
+    let mut tmp = [0u8; 32];
+    _mm256_storeu_si256(tmp.as_mut_ptr() as *mut __m256i, pack8(px));
+    // SAFETY: the row's last w − c pixels (caller).
+    std::ptr::copy_nonoverlapping(tmp.as_ptr(), row.add(3 * c), 3 * (w - c));
+}
