@@ -381,9 +381,29 @@ struct Columns {
     az: Vec<i32>,
     /// View-axis depth of the wall (∞ where no face was found).
     depth: Vec<f32>,
-    /// Per group of [`LANES`] columns: rows [first, end) in which any of them shows a decal
-    /// (first > end where none does), so the row pass tests decal lanes only there.
-    decal_rows: Vec<(i32, i32)>,
+    /// Per group of [`LANES`] columns: the rows in which the row pass must look at their
+    /// strips ([`Columns::find_group_rows`]).
+    groups: Vec<GroupRows>,
+}
+
+/// The rows in which a group of [`LANES`] columns shows wall or decal, each as rows
+/// [first, end) (empty where first ≥ end), so the row pass tests lanes only where needed.
+#[derive(Clone, Copy, Debug, Default)]
+struct GroupRows {
+    /// Some column may show wall: (min r0, max r1).
+    any_wall: (i32, i32),
+    /// Every column shows wall: (max r0, min r1).
+    all_wall: (i32, i32),
+    /// Some column shows a decal (i32::MAX, i32::MIN where none does).
+    decal: (i32, i32),
+}
+
+impl GroupRows {
+    /// Whether row r lies in `rows` = [first, end).
+    #[inline(always)]
+    fn has((first, end): (i32, i32), r: i32) -> bool {
+        first <= r && r < end
+    }
 }
 
 impl Columns {
@@ -406,16 +426,23 @@ impl Columns {
             dmask: z(),
             az: z(),
             depth: vec![f32::INFINITY; n],
-            decal_rows: vec![(0, 0); n / LANES],
+            groups: vec![GroupRows::default(); n / LANES],
         }
     }
 
-    /// Fills `decal_rows` from the decal strips.
-    fn find_decal_rows(&mut self) {
-        for (g, rows) in self.decal_rows.iter_mut().enumerate() {
-            let shown = (g * LANES..(g + 1) * LANES).filter(|&c| self.d0[c] < self.d1[c]);
-            *rows = shown.fold((i32::MAX, i32::MIN), |(first, end), c| {
-                (first.min(self.d0[c]), end.max(self.d1[c]))
+    /// Fills `groups` from the wall and decal strips.
+    fn find_group_rows(&mut self) {
+        for (g, rows) in self.groups.iter_mut().enumerate() {
+            let lanes = g * LANES..(g + 1) * LANES;
+            let (r0, r1) = (&self.r0[lanes.clone()], &self.r1[lanes.clone()]);
+            let (d0, d1) = (&self.d0[lanes.clone()], &self.d1[lanes]);
+            let min = |a: &[i32]| a.iter().copied().fold(i32::MAX, i32::min);
+            let max = |a: &[i32]| a.iter().copied().fold(i32::MIN, i32::max);
+            rows.any_wall = (min(r0), max(r1));
+            rows.all_wall = (max(r0), min(r1));
+            let shown = (0..LANES).filter(|&i| d0[i] < d1[i]);
+            rows.decal = shown.fold((i32::MAX, i32::MIN), |(first, end), i| {
+                (first.min(d0[i]), end.max(d1[i]))
             });
         }
     }
@@ -423,8 +450,7 @@ impl Columns {
     /// Whether any column of lane group `g` (of [`LANES`]) shows a decal in row `r`.
     #[inline(always)]
     fn decal_in_row(&self, g: usize, r: i32) -> bool {
-        let (first, end) = self.decal_rows[g];
-        first <= r && r < end
+        GroupRows::has(self.groups[g].decal, r)
     }
 
     /// Stores column `c`'s strip.
@@ -735,7 +761,7 @@ impl Renderer {
         if simd_end > 0 {
             self.strips(view);
         }
-        self.columns.find_decal_rows();
+        self.columns.find_group_rows();
     }
 
     /// Panorama column of column c's azimuth at heading `yaw_deg` (non-finite: 0).

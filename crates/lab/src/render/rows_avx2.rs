@@ -3,11 +3,15 @@
 //!
 //! One loop per row kind — sky rows above the horizon, floor rows below — so the 8-pixel
 //! step tests neither the row kind nor, in whole groups, the end of the row; the wall
-//! overlay ([`Renderer::wall8`]) is shared by both.
+//! overlay ([`Renderer::wall8`]) is shared by both. Each group of 8 columns knows the rows
+//! where all, some or none of its columns show wall ([`GroupRows`]): all-wall steps skip
+//! the sky or floor, no-wall steps the wall lanes' mask. Whole groups are stored as 32
+//! bytes (the 8 past the group's 24 are rewritten by the next group or row), all but the
+//! row's last.
 
 #![cfg(all(target_arch = "x86_64", target_feature = "avx2"))]
 
-use super::{FloorRow, Renderer, View, FLOOR_STRIDE_LOG2, LANES};
+use super::{FloorRow, GroupRows, Renderer, View, FLOOR_STRIDE_LOG2, LANES};
 use std::arch::x86_64::*;
 
 /// The floor of one row, 8 columns at a time: the 16.16 cell coordinates of the current 8
@@ -23,112 +27,141 @@ struct Floor8 {
     off: __m256i,
 }
 
-impl Renderer {
-    /// The AVX2 row pass (see the module doc).
-    #[target_feature(enable = "avx2")]
-    #[inline(never)]
-    pub(super) unsafe fn compose_avx2(&self, view: &View, out: &mut [u8]) {
-        let w = self.width;
-        assert!(out.len() >= w * self.height * 3);
-        for r in 0..self.sky_rows {
-            // SAFETY: row r < H of `out` (asserted above).
-            self.sky_row_avx2(r, out.as_mut_ptr().add(r * w * 3));
-        }
-        for r in self.sky_rows..self.height {
-            let fr = self.floor_row(view, r);
-            // SAFETY: as above.
-            self.floor_row_avx2(r, &fr, out.as_mut_ptr().add(r * w * 3));
-        }
-    }
+/// One kind of row, group by group: [`RowKind::group`] gives the 8 pixels of columns
+/// c..c + 8, called for c = 0, 8, 16, … in order.
+trait RowKind {
+    unsafe fn group(&mut self, c: usize, rows: &GroupRows) -> __m256i;
+}
 
-    /// Sky row r (< sky_rows) into `row` (3 W bytes).
-    #[target_feature(enable = "avx2")]
-    unsafe fn sky_row_avx2(&self, r: usize, row: *mut u8) {
-        let rv = _mm256_set1_epi32(r as i32);
-        let sky_texels = self.sky.texels.as_ptr() as *const i32;
-        // SAFETY: row r < sky_rows of the padded table.
-        let sky_row = self.sky_row.as_ptr().add(r * self.columns.az.len());
-        let az = self.columns.az.as_ptr();
-        let group = |c: usize| {
-            let (wall, bits) = self.wall_mask8(c, rv);
-            let mut px = _mm256_setzero_si256();
-            if bits != 0xFF {
-                // SAFETY: the padded tables hold W rounded up to 8 entries per row.
-                let idx = _mm256_or_si256(load(sky_row.add(c)), load(az.add(c)));
-                // SAFETY: row < rows and az < P, so idx < rows · P = texels.len().
-                px = _mm256_i32gather_epi32::<4>(sky_texels, idx);
-            }
-            if bits != 0 {
-                px = self.wall8(c, r as i32, rv, wall, px);
-            }
-            px
+/// A row above the horizon: sky, overlaid by wall.
+struct SkyRow<'a> {
+    renderer: &'a Renderer,
+    /// The row in every lane.
+    rv: __m256i,
+    /// The row's panorama rows, per column.
+    sky_row: *const i32,
+}
+
+impl RowKind for SkyRow<'_> {
+    #[inline(always)]
+    unsafe fn group(&mut self, c: usize, rows: &GroupRows) -> __m256i {
+        let me = self.renderer;
+        if GroupRows::has(rows.all_wall, _mm256_cvtsi256_si32(self.rv)) {
+            let all = _mm256_set1_epi32(-1);
+            return me.wall8(c, rows, self.rv, all, _mm256_setzero_si256());
+        }
+        // SAFETY: the padded tables hold W rounded up to 8 entries per row.
+        let az = load(me.columns.az.as_ptr().add(c));
+        let idx = _mm256_or_si256(load(self.sky_row.add(c)), az);
+        // SAFETY: row < rows and az < P, so idx < rows · P = texels.len().
+        let px = _mm256_i32gather_epi32::<4>(me.sky.texels.as_ptr() as *const i32, idx);
+        me.some_wall8(c, rows, self.rv, px)
+    }
+}
+
+/// A row below the horizon: floor, overlaid by wall.
+struct FloorRow8<'a> {
+    renderer: &'a Renderer,
+    /// The row in every lane.
+    rv: __m256i,
+    floor: Floor8,
+}
+
+impl RowKind for FloorRow8<'_> {
+    #[inline(always)]
+    unsafe fn group(&mut self, c: usize, rows: &GroupRows) -> __m256i {
+        let me = self.renderer;
+        let floor = &mut self.floor;
+        let all_wall = GroupRows::has(rows.all_wall, _mm256_cvtsi256_si32(self.rv));
+        let px = if all_wall {
+            _mm256_setzero_si256()
+        } else {
+            me.floor8(floor)
         };
-        let full = self.width / LANES;
-        for g in 0..full {
-            store8(row, g * LANES, group(g * LANES));
+        floor.fx = _mm256_add_epi32(floor.fx, floor.dfx);
+        floor.fy = _mm256_add_epi32(floor.fy, floor.dfy);
+        if all_wall {
+            return me.wall8(c, rows, self.rv, _mm256_set1_epi32(-1), px);
         }
-        if full * LANES < self.width {
-            store_tail(row, full * LANES, self.width, group(full * LANES));
-        }
+        me.some_wall8(c, rows, self.rv, px)
     }
+}
 
-    /// Floor row r (≥ sky_rows) with floor `fr` into `row` (3 W bytes).
-    #[target_feature(enable = "avx2")]
-    unsafe fn floor_row_avx2(&self, r: usize, fr: &FloorRow, row: *mut u8) {
-        let rv = _mm256_set1_epi32(r as i32);
+impl Floor8 {
+    /// Row `fr`'s floor at columns 0..8.
+    #[inline(always)]
+    unsafe fn new(fr: &FloorRow) -> Floor8 {
         let lane = _mm256_setr_epi32(0, 1, 2, 3, 4, 5, 6, 7);
-        let mut floor = Floor8 {
-            fx: _mm256_add_epi32(
-                _mm256_set1_epi32(fr.fx),
-                _mm256_mullo_epi32(lane, _mm256_set1_epi32(fr.dfx)),
-            ),
-            fy: _mm256_add_epi32(
-                _mm256_set1_epi32(fr.fy),
-                _mm256_mullo_epi32(lane, _mm256_set1_epi32(fr.dfy)),
-            ),
+        let start = |f: i32, df: i32| {
+            _mm256_add_epi32(
+                _mm256_set1_epi32(f),
+                _mm256_mullo_epi32(lane, _mm256_set1_epi32(df)),
+            )
+        };
+        Floor8 {
+            fx: start(fr.fx, fr.dfx),
+            fy: start(fr.fy, fr.dfy),
             dfx: _mm256_set1_epi32(fr.dfx.wrapping_mul(LANES as i32)),
             dfy: _mm256_set1_epi32(fr.dfy.wrapping_mul(LANES as i32)),
             ushift: _mm_cvtsi32_si128(fr.ushift),
             umask: _mm256_set1_epi32(fr.umask),
             vshift: _mm_cvtsi32_si128(fr.vshift),
             off: _mm256_set1_epi32(fr.off),
-        };
-        let mut group = |c: usize| {
-            let (wall, bits) = self.wall_mask8(c, rv);
-            let mut px = _mm256_setzero_si256();
-            if bits != 0xFF {
-                px = self.floor8(&floor);
-            }
-            floor.fx = _mm256_add_epi32(floor.fx, floor.dfx);
-            floor.fy = _mm256_add_epi32(floor.fy, floor.dfy);
-            if bits != 0 {
-                px = self.wall8(c, r as i32, rv, wall, px);
-            }
-            px
-        };
-        let full = self.width / LANES;
-        for g in 0..full {
-            store8(row, g * LANES, group(g * LANES));
         }
-        if full * LANES < self.width {
-            store_tail(row, full * LANES, self.width, group(full * LANES));
+    }
+}
+
+impl Renderer {
+    /// The AVX2 row pass (see the module doc).
+    #[target_feature(enable = "avx2")]
+    #[inline(never)]
+    pub(super) unsafe fn compose_avx2(&self, view: &View, out: &mut [u8]) {
+        let (w, groups) = (self.width, &self.columns.groups[..]);
+        assert!(out.len() >= w * self.height * 3);
+        for r in 0..self.height {
+            // SAFETY: row r < H of `out` (asserted above).
+            let row = out.as_mut_ptr().add(r * w * 3);
+            let rv = _mm256_set1_epi32(r as i32);
+            if r < self.sky_rows {
+                // SAFETY: row r < sky_rows of the padded table.
+                let sky_row = self.sky_row.as_ptr().add(r * self.columns.az.len());
+                let mut kind = SkyRow {
+                    renderer: self,
+                    rv,
+                    sky_row,
+                };
+                for_groups(w, groups, row, &mut kind);
+            } else {
+                let floor = Floor8::new(&self.floor_row(view, r));
+                let mut kind = FloorRow8 {
+                    renderer: self,
+                    rv,
+                    floor,
+                };
+                for_groups(w, groups, row, &mut kind);
+            }
         }
     }
 
-    /// Columns c..c + 8 showing wall in row `rv` (r0 ≤ r < r1): lane mask and its 8 bits.
-    #[target_feature(enable = "avx2")]
-    #[inline]
-    unsafe fn wall_mask8(&self, c: usize, rv: __m256i) -> (__m256i, i32) {
+    /// `px` with the wall texels of columns c..c + 8 in the lanes that show wall in row `rv`
+    /// (r0 ≤ r < r1), for a group not all wall.
+    #[inline(always)]
+    unsafe fn some_wall8(&self, c: usize, rows: &GroupRows, rv: __m256i, px: __m256i) -> __m256i {
+        if !GroupRows::has(rows.any_wall, _mm256_cvtsi256_si32(rv)) {
+            return px;
+        }
         let cols = &self.columns;
         // SAFETY: the column arrays hold W rounded up to 8 entries.
         let (r0, r1) = (load(cols.r0.as_ptr().add(c)), load(cols.r1.as_ptr().add(c)));
         let wall = _mm256_andnot_si256(_mm256_cmpgt_epi32(r0, rv), _mm256_cmpgt_epi32(r1, rv));
-        (wall, _mm256_movemask_ps(_mm256_castsi256_ps(wall)))
+        if _mm256_testz_si256(wall, wall) != 0 {
+            return px;
+        }
+        self.wall8(c, rows, rv, wall, px)
     }
 
     /// Floor texels of 8 columns, lit by the quads' bilinear light.
-    #[target_feature(enable = "avx2")]
-    #[inline]
+    #[inline(always)]
     unsafe fn floor8(&self, f: &Floor8) -> __m256i {
         let shift = self.cells.shift as i32;
         let qmask = _mm256_set1_epi32((2i32 << shift) - 1);
@@ -156,11 +189,17 @@ impl Renderer {
         shade8(_mm256_i32gather_epi32::<4>(floors, t), light)
     }
 
-    /// `px` with the wall (and decal) texels of columns c..c + 8 in the lanes of `wall`
-    /// (row r; `rv` = r in every lane).
-    #[target_feature(enable = "avx2")]
-    #[inline]
-    unsafe fn wall8(&self, c: usize, r: i32, rv: __m256i, wall: __m256i, px: __m256i) -> __m256i {
+    /// `px` with the wall (and decal) texels of columns c..c + 8 (group `rows`) in the lanes
+    /// of `wall` (`rv` = the row in every lane).
+    #[inline(always)]
+    unsafe fn wall8(
+        &self,
+        c: usize,
+        rows: &GroupRows,
+        rv: __m256i,
+        wall: __m256i,
+        px: __m256i,
+    ) -> __m256i {
         let cols = &self.columns;
         // SAFETY (all loads): the column arrays hold W rounded up to 8 entries.
         let ld = |v: &Vec<i32>| load(v.as_ptr().add(c));
@@ -173,7 +212,7 @@ impl Renderer {
         // SAFETY: for wall lanes, base + (v & vmask) lies inside the column's mip; other
         // lanes are not loaded (mask).
         let mut texel = _mm256_mask_i32gather_epi32::<4>(px, walls, t, wall);
-        if cols.decal_in_row(c / LANES, r) {
+        if GroupRows::has(rows.decal, _mm256_cvtsi256_si32(rv)) {
             let (d0, d1) = (ld(&cols.d0), ld(&cols.d1));
             let shown = _mm256_andnot_si256(_mm256_cmpgt_epi32(d0, rv), _mm256_cmpgt_epi32(d1, rv));
             let decal = _mm256_and_si256(wall, shown);
@@ -192,15 +231,13 @@ impl Renderer {
 }
 
 /// 8 i32 from `p` (unaligned).
-#[target_feature(enable = "avx2")]
-#[inline]
+#[inline(always)]
 unsafe fn load(p: *const i32) -> __m256i {
     _mm256_loadu_si256(p as *const __m256i)
 }
 
 /// [`super::shade`] on 8 texels (same integer operations).
-#[target_feature(enable = "avx2")]
-#[inline]
+#[inline(always)]
 unsafe fn shade8(texel: __m256i, s: __m256i) -> __m256i {
     let rb_mask = _mm256_set1_epi32(0x00FF_00FF);
     let g_mask = _mm256_set1_epi32(0x0000_FF00);
@@ -210,8 +247,7 @@ unsafe fn shade8(texel: __m256i, s: __m256i) -> __m256i {
 }
 
 /// [`super::bilinear`] on 8 quad entries (same integer operations).
-#[target_feature(enable = "avx2")]
-#[inline]
+#[inline(always)]
 unsafe fn bilinear8(e: __m256i, fu: __m256i, fv: __m256i) -> __m256i {
     let six = _mm256_set1_epi32(0x3F);
     let a = _mm256_and_si256(e, six);
@@ -234,8 +270,7 @@ unsafe fn bilinear8(e: __m256i, fu: __m256i, fv: __m256i) -> __m256i {
 
 /// `base[idx]` per lane: one load when the first and last lane share an index (the
 /// indices are monotone in c, so then all do), a gather otherwise.
-#[target_feature(enable = "avx2")]
-#[inline]
+#[inline(always)]
 unsafe fn fetch(base: *const i32, idx: __m256i) -> __m256i {
     let first = _mm256_cvtsi256_si32(idx);
     if first == _mm256_extract_epi32::<7>(idx) {
@@ -247,8 +282,7 @@ unsafe fn fetch(base: *const i32, idx: __m256i) -> __m256i {
 
 /// Packs 8 texels to 24 RGB bytes: per 128-bit lane, bytes R, G, B of its 4 pixels first
 /// (then 4 spare), and a permute joins the two lanes' 12 bytes.
-#[target_feature(enable = "avx2")]
-#[inline]
+#[inline(always)]
 unsafe fn pack8(px: __m256i) -> __m256i {
     let pack3 = _mm256_setr_epi8(
         0, 1, 2, 4, 5, 6, 8, 9, 10, 12, 13, 14, -1, -1, -1, -1, 0, 1, 2, 4, 5, 6, 8, 9, 10, 12, 13,
@@ -258,9 +292,36 @@ unsafe fn pack8(px: __m256i) -> __m256i {
     _mm256_permutevar8x32_epi32(_mm256_shuffle_epi8(px, pack3), join)
 }
 
+/// Runs `kind.group(c, rows)` for every group of 8 columns of a W-pixel row and stores the 8
+/// pixels it returns at `row` (3 W bytes, followed by at least 8 more unless it is the last
+/// group of the last row: only the row's last whole group is stored without them).
+#[inline(always)]
+unsafe fn for_groups(w: usize, groups: &[GroupRows], row: *mut u8, kind: &mut impl RowKind) {
+    let full = w / LANES;
+    assert!(groups.len() >= w.div_ceil(LANES));
+    for (g, rows) in groups[..full.saturating_sub(1)].iter().enumerate() {
+        store32(row, g * LANES, kind.group(g * LANES, rows));
+    }
+    if full > 0 {
+        let c = (full - 1) * LANES;
+        store8(row, c, kind.group(c, &groups[full - 1]));
+    }
+    if full * LANES < w {
+        let c = full * LANES;
+        store_tail(row, c, w, kind.group(c, &groups[full]));
+    }
+}
+
+/// Stores pixels c..c + 8 of a row as 32 bytes: the 8 past them must be inside the frame
+/// (rewritten later).
+#[inline(always)]
+unsafe fn store32(row: *mut u8, c: usize, px: __m256i) {
+    // SAFETY: the caller's (24 bytes of pixels c..c + 8, then 8 spare).
+    _mm256_storeu_si256(row.add(3 * c) as *mut __m256i, pack8(px));
+}
+
 /// Stores pixels c..c + 8 of a row (all inside it).
-#[target_feature(enable = "avx2")]
-#[inline]
+#[inline(always)]
 unsafe fn store8(row: *mut u8, c: usize, px: __m256i) {
     let bytes = pack8(px);
     let dst = row.add(3 * c);
@@ -273,8 +334,7 @@ unsafe fn store8(row: *mut u8, c: usize, px: __m256i) {
 }
 
 /// Stores pixels c..w of a row (fewer than 8).
-#[target_feature(enable = "avx2")]
-#[inline]
+#[inline(always)]
 unsafe fn store_tail(row: *mut u8, c: usize, w: usize, px: __m256i) {
     let mut tmp = [0u8; 32];
     _mm256_storeu_si256(tmp.as_mut_ptr() as *mut __m256i, pack8(px));
