@@ -586,6 +586,24 @@ struct FloorRow {
     vshift: i32,
 }
 
+impl FloorRow {
+    /// The row whose column 0 is at [fx, fy] (16.16 cell units), stepping [dfx, dfy] per
+    /// column, at mip `level`.
+    #[inline(always)]
+    fn new([fx, fy, dfx, dfy]: [i32; 4], level: usize) -> FloorRow {
+        FloorRow {
+            fx,
+            fy,
+            dfx,
+            dfy,
+            off: MIP_OFFSETS[level] as i32,
+            ushift: 16 - TEX_LOG2 as i32 + level as i32,
+            umask: (TEX_SIZE as i32 >> level) - 1,
+            vshift: TEX_LOG2 as i32 - level as i32,
+        }
+    }
+}
+
 /// Renders first-person RGB frames of one fixed size. Owns every scratch buffer, so
 /// [`Renderer::render`] allocates nothing (the cell tables are rebuilt, reusing their
 /// memory, only when a new level arrives; the sprite order grows only past its
@@ -605,7 +623,8 @@ pub struct Renderer {
     sky_row: Vec<i32>,
     /// Rows whose centre is at or above the horizon H/2: sky (or wall).
     sky_rows: usize,
-    /// Per floor row r ≥ sky_rows: f / (r + ½ − H/2), so that distance = (eye − 1) · this.
+    /// Per floor row r ≥ sky_rows: f / (r + ½ − H/2), so that distance = (eye − 1) · this
+    /// (padded with 1s to a multiple of 8 rows, for the AVX2 floor rows).
     row_scale: Vec<f32>,
     /// Shared by every renderer of this size and texture set ([`Panorama::shared`]).
     sky: std::sync::Arc<Panorama>,
@@ -641,8 +660,15 @@ impl Renderer {
                 row << sky.log2
             })
             .collect();
-        let row_scale = (sky_rows..height)
-            .map(|r| focal / (r as f32 + 0.5 - half_h))
+        let floor_rows = height - sky_rows;
+        let row_scale = (sky_rows..sky_rows + floor_rows.div_ceil(LANES) * LANES)
+            .map(|r| {
+                if r < height {
+                    focal / (r as f32 + 0.5 - half_h)
+                } else {
+                    1.0
+                }
+            })
             .collect();
         Renderer {
             width,
@@ -857,16 +883,8 @@ impl Renderer {
         let across = dist / f * TEXELS_PER_UNIT;
         let along = dist * dist / (f * eye) * TEXELS_PER_UNIT;
         let level = mip_level((across * along).sqrt());
-        FloorRow {
-            fx: (x0 * FIXED) as i32,
-            fy: (y0 * FIXED) as i32,
-            dfx: (dx * FIXED) as i32,
-            dfy: (dy * FIXED) as i32,
-            off: MIP_OFFSETS[level] as i32,
-            ushift: 16 - TEX_LOG2 as i32 + level as i32,
-            umask: (TEX_SIZE as i32 >> level) - 1,
-            vshift: TEX_LOG2 as i32 - level as i32,
-        }
+        let fixed = |v: f32| (v * FIXED) as i32;
+        FloorRow::new([fixed(x0), fixed(y0), fixed(dx), fixed(dy)], level)
     }
 
     /// The row pass: every pixel from sky or floor, overlaid by the wall strips.

@@ -11,7 +11,10 @@
 
 #![cfg(all(target_arch = "x86_64", target_feature = "avx2"))]
 
-use super::{FloorRow, GroupRows, Renderer, View, FLOOR_STRIDE_LOG2, LANES};
+use super::strips::{mip_level8, sat_i32};
+use super::{
+    FloorRow, GroupRows, Renderer, View, FIXED, FLOOR_STRIDE_LOG2, FLOOR_Z, LANES, TEXELS_PER_UNIT,
+};
 use std::arch::x86_64::*;
 
 /// The floor of one row, 8 columns at a time: the 16.16 cell coordinates of the current 8
@@ -118,6 +121,7 @@ impl Renderer {
     pub(super) unsafe fn compose_avx2(&self, view: &View, out: &mut [u8]) {
         let (w, groups) = (self.width, &self.columns.groups[..]);
         assert!(out.len() >= w * self.height * 3);
+        let mut floors = [FloorRow::new([0; 4], 0); LANES];
         for r in 0..self.height {
             // SAFETY: row r < H of `out` (asserted above).
             let row = out.as_mut_ptr().add(r * w * 3);
@@ -132,7 +136,11 @@ impl Renderer {
                 };
                 for_groups(w, groups, row, &mut kind);
             } else {
-                let floor = Floor8::new(&self.floor_row(view, r));
+                let i = r - self.sky_rows;
+                if i % LANES == 0 {
+                    floors = self.floor_rows8(view, i);
+                }
+                let floor = Floor8::new(&floors[i % LANES]);
                 let mut kind = FloorRow8 {
                     renderer: self,
                     rv,
@@ -141,6 +149,45 @@ impl Renderer {
                 for_groups(w, groups, row, &mut kind);
             }
         }
+    }
+
+    /// The floors of rows sky_rows + i .. + 8 ([`Renderer::floor_row`], the reference: the
+    /// same float operations in the same order; rows past H are padding).
+    #[inline(always)]
+    unsafe fn floor_rows8(&self, view: &View, i: usize) -> [FloorRow; LANES] {
+        let set = _mm256_set1_ps;
+        let (f, cam) = (self.focal, &view.camera);
+        let eye = (cam.z - FLOOR_Z).max(1e-3);
+        assert!(i + LANES <= self.row_scale.len());
+        // SAFETY: rows i..i + 8 of row_scale (asserted).
+        let dist = _mm256_mul_ps(set(eye), _mm256_loadu_ps(self.row_scale.as_ptr().add(i)));
+        let s0 = self.col_slope[0];
+        let (kx, ky) = (
+            view.fwd.0 + s0 * view.right.0,
+            view.fwd.1 + s0 * view.right.1,
+        );
+        let x0 = _mm256_add_ps(set(cam.x), _mm256_mul_ps(dist, set(kx)));
+        let y0 = _mm256_add_ps(set(cam.y), _mm256_mul_ps(dist, set(ky)));
+        let dist_f = _mm256_div_ps(dist, set(f));
+        let (dx, dy) = (
+            _mm256_mul_ps(dist_f, set(view.right.0)),
+            _mm256_mul_ps(dist_f, set(view.right.1)),
+        );
+        let across = _mm256_mul_ps(dist_f, set(TEXELS_PER_UNIT));
+        let along = _mm256_mul_ps(
+            _mm256_div_ps(_mm256_mul_ps(dist, dist), set(f * eye)),
+            set(TEXELS_PER_UNIT),
+        );
+        let level = mip_level8(_mm256_sqrt_ps(_mm256_mul_ps(across, along)));
+        let lanes = |v: __m256i| {
+            let mut a = [0i32; LANES];
+            _mm256_storeu_si256(a.as_mut_ptr() as *mut __m256i, v);
+            a
+        };
+        let fixed = |v: __m256| lanes(sat_i32(_mm256_mul_ps(v, set(FIXED))));
+        let (fx, fy, dfx, dfy) = (fixed(x0), fixed(y0), fixed(dx), fixed(dy));
+        let level = lanes(level);
+        std::array::from_fn(|k| FloorRow::new([fx[k], fy[k], dfx[k], dfy[k]], level[k] as usize))
     }
 
     /// `px` with the wall texels of columns c..c + 8 in the lanes that show wall in row `rv`
@@ -280,13 +327,14 @@ unsafe fn fetch(base: *const i32, idx: __m256i) -> __m256i {
     }
 }
 
-/// Packs 8 texels to 24 RGB bytes: per 128-bit lane, bytes R, G, B of its 4 pixels first
-/// (then 4 spare), and a permute joins the two lanes' 12 bytes.
+/// Packs 8 texels to 24 RGB bytes (then 8 undefined ones): per 128-bit lane, bytes R, G, B
+/// of its 4 pixels first (then 4 spare: any byte, not zeros, which would cost a blend),
+/// and a permute joins the two lanes' 12 bytes.
 #[inline(always)]
 unsafe fn pack8(px: __m256i) -> __m256i {
     let pack3 = _mm256_setr_epi8(
-        0, 1, 2, 4, 5, 6, 8, 9, 10, 12, 13, 14, -1, -1, -1, -1, 0, 1, 2, 4, 5, 6, 8, 9, 10, 12, 13,
-        14, -1, -1, -1, -1,
+        0, 1, 2, 4, 5, 6, 8, 9, 10, 12, 13, 14, 15, 15, 15, 15, 0, 1, 2, 4, 5, 6, 8, 9, 10, 12, 13,
+        14, 15, 15, 15, 15,
     );
     let join = _mm256_setr_epi32(0, 1, 2, 4, 5, 6, 3, 7);
     _mm256_permutevar8x32_epi32(_mm256_shuffle_epi8(px, pack3), join)

@@ -253,7 +253,7 @@ unsafe fn clamp_cast8(
 /// gives i32::MIN for both; below −2³¹ it already gives i32::MIN).
 #[cfg(all(target_arch = "x86_64", target_feature = "avx2"))]
 #[target_feature(enable = "avx2")]
-unsafe fn sat_i32(x: std::arch::x86_64::__m256) -> std::arch::x86_64::__m256i {
+pub(super) unsafe fn sat_i32(x: std::arch::x86_64::__m256) -> std::arch::x86_64::__m256i {
     use std::arch::x86_64::*;
     let r = _mm256_cvttps_epi32(x);
     let big = _mm256_cmp_ps::<_CMP_GE_OQ>(x, _mm256_set1_ps(2147483648.0));
@@ -275,7 +275,7 @@ unsafe fn pixel_row8(y: std::arch::x86_64::__m256, n: usize) -> std::arch::x86_6
 /// x·√2 clamped to the chain.
 #[cfg(all(target_arch = "x86_64", target_feature = "avx2"))]
 #[target_feature(enable = "avx2")]
-unsafe fn mip_level8(x: std::arch::x86_64::__m256) -> std::arch::x86_64::__m256i {
+pub(super) unsafe fn mip_level8(x: std::arch::x86_64::__m256) -> std::arch::x86_64::__m256i {
     use std::arch::x86_64::*;
     let above = _mm256_cmp_ps::<_CMP_GT_OQ>(x, _mm256_set1_ps(1.0));
     let bits = _mm256_castps_si256(_mm256_mul_ps(x, _mm256_set1_ps(std::f32::consts::SQRT_2)));
