@@ -23,6 +23,7 @@
 //! a sky pixel's direction depends only on its column's azimuth and row/column slope.
 //! Theme texture indices are taken modulo 20.
 
+mod dda_avx2;
 mod ray;
 mod rows_avx2;
 mod strips;
@@ -194,7 +195,7 @@ struct CellTable {
     /// coordinate to S − 1, the ring just outside the map (−1 included) is solid.
     shift: u32,
     /// S·S entries, index (cy << shift) | cx (y-up cell coordinates): the `ray::EAST`…
-    /// bits of the cell, for the column caster.
+    /// bits of the cell, for the column caster; then 3 spare bytes.
     sides: Vec<u8>,
     /// (2S)² half-cell quads, index (qy << (shift + 1)) | qx: the light at the quad's four
     /// corners and its floor texture ([`pack_quad`]; 0 in solid cells, whose floor is never
@@ -256,6 +257,8 @@ impl CellTable {
             self.walls
                 .push(theme.wall % textures::WALL_NAMES.len() as u8);
         }
+        // Spare bytes for the 8-lane caster's 4-byte reads ([`dda_avx2`]).
+        self.sides.extend([0; 3]);
     }
 
     /// Samples the level's light on every open cell's floor and along its walls.
@@ -753,7 +756,18 @@ impl Renderer {
         } else {
             0
         };
-        for c in 0..self.width {
+        // Columns whose rays were traced 8 at a time (AVX2).
+        #[allow(unused_mut)]
+        let mut traced = 0;
+        #[cfg(all(target_arch = "x86_64", target_feature = "avx2"))]
+        if simd_end > 0 && dda_avx2::usable(origin.0, origin.1) {
+            while traced < simd_end {
+                // SAFETY: the build targets AVX2; traced + 8 ≤ W.
+                unsafe { self.trace_group(view, traced) };
+                traced += LANES;
+            }
+        }
+        for c in traced..self.width {
             let s = self.col_slope[c];
             let ray = (view.fwd.0 + s * view.right.0, view.fwd.1 + s * view.right.1);
             let cells = &self.cells;
@@ -763,15 +777,7 @@ impl Renderer {
             // is always found; None only for non-finite cameras.
             let hit = trace(sides, origin, ray, f32::INFINITY, steps);
             if c < simd_end {
-                let mut strip = Strip::default();
-                if let Some(hit) = &hit {
-                    self.hits.record(c, hit, ray, &self.cells);
-                    let face = self.cells.face(hit);
-                    self.decal_strip(&mut strip, hit, ray, face, eye);
-                } else {
-                    self.hits.record_none(c);
-                }
-                self.columns.set_decal(c, &strip);
+                self.record_hit(c, hit.as_ref(), ray, eye);
             } else {
                 let strip = match &hit {
                     Some(hit) => self.wall_strip(hit, ray, eye),
@@ -788,6 +794,20 @@ impl Renderer {
             self.strips(view);
         }
         self.columns.find_group_rows();
+    }
+
+    /// Records column c's hit for the AVX2 strips, and stores its decal strip.
+    #[inline(always)]
+    fn record_hit(&mut self, c: usize, hit: Option<&ray::Hit>, ray: (f32, f32), eye: f32) {
+        let mut strip = Strip::default();
+        if let Some(hit) = hit {
+            self.hits.record(c, hit, ray, &self.cells);
+            let face = self.cells.face(hit);
+            self.decal_strip(&mut strip, hit, ray, face, eye);
+        } else {
+            self.hits.record_none(c);
+        }
+        self.columns.set_decal(c, &strip);
     }
 
     /// Panorama column of column c's azimuth at heading `yaw_deg` (non-finite: 0).
