@@ -201,13 +201,13 @@ struct CellTable {
     /// corners and its floor texture ([`pack_quad`]; 0 in solid cells, whose floor is never
     /// seen: light 0, so a floor sample from one would be black).
     quads: Vec<u32>,
-    /// S·S entries: wall texture index of an open cell.
+    /// S·S entries: wall texture index of an open cell; then 3 spare bytes.
     walls: Vec<u8>,
     /// 4·S·S entries (cell · 4 + side): light along that side's face, west→east or
     /// south→north, at [`WALL_SAMPLES`] points; plus one spare entry, so that the AVX2
     /// strips may read 4 bytes from any sample of any face ([`strips`]).
     wall_light: Vec<[u8; WALL_SAMPLES]>,
-    /// 4·S·S entries: the picture on that face, or [`NO_DECAL`].
+    /// 4·S·S entries: the picture on that face, or [`NO_DECAL`]; then 3 spare bytes.
     decal: Vec<u8>,
 }
 
@@ -228,7 +228,7 @@ impl CellTable {
         self.build_cells(scene, side);
         self.build_light(scene, side);
         self.decal.clear();
-        self.decal.resize(4 * side * side, NO_DECAL);
+        self.decal.resize(4 * side * side + 3, NO_DECAL);
         let h = grid.height as i64;
         for d in scene.decals {
             let (cx, cy) = (d.face.col as i64, h - 1 - d.face.row as i64);
@@ -259,6 +259,7 @@ impl CellTable {
         }
         // Spare bytes for the 8-lane caster's 4-byte reads ([`dda_avx2`]).
         self.sides.extend([0; 3]);
+        self.walls.extend([0; 3]);
     }
 
     /// Samples the level's light on every open cell's floor and along its walls.

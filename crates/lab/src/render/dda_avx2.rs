@@ -26,7 +26,9 @@ pub(super) fn usable(x: f32, y: f32) -> bool {
 }
 
 impl Renderer {
-    /// Traces columns c..c + 8 (c + 8 ≤ W) and records their hits ([`Renderer::record_hit`]).
+    /// Traces columns c..c + 8 (c + 8 ≤ W) and records their hits for the AVX2 strips, as
+    /// [`Renderer::record_hit`] would (decal strips, in the few lanes whose face has a
+    /// picture, with its scalar code).
     ///
     /// # Safety
     /// The CPU must have AVX2 and the eye must be [`usable`].
@@ -37,7 +39,9 @@ impl Renderer {
             shift: cells.shift,
             max_steps: 2 * (1usize << cells.shift) + 4,
         };
-        assert!(c + 8 <= self.col_slope.len() && grid.sides.len() >= (1 << (2 * grid.shift)) + 3);
+        let n = 1usize << (2 * grid.shift);
+        assert!(c + 8 <= self.col_slope.len() && grid.sides.len() >= n + 3);
+        assert!(cells.walls.len() >= n + 3 && cells.decal.len() >= 4 * n + 3);
         // SAFETY: columns c..c + 8 (asserted).
         let s = _mm256_loadu_ps(self.col_slope.as_ptr().add(c));
         let (fwd, right) = (view.fwd, view.right);
@@ -50,12 +54,90 @@ impl Renderer {
             _mm256_set1_ps(fwd.1),
             _mm256_mul_ps(s, _mm256_set1_ps(right.1)),
         );
-        let hits = trace8(&grid, (view.camera.x, view.camera.y), rx, ry);
-        for (k, hit) in hits.iter().enumerate() {
+        let origin = (view.camera.x, view.camera.y);
+        let found = walk(&grid, origin, rx, ry);
+        let pictures = self.record8(c, &found, origin, rx, ry);
+        let empty = super::Strip::default();
+        for (k, &picture) in pictures.iter().enumerate() {
+            self.columns.set_decal(c + k, &empty);
+            if picture == super::NO_DECAL as i32 {
+                continue;
+            }
+            let hit = found
+                .hit(k, origin, rx, ry)
+                .expect("pictures only where hit");
             let s = self.col_slope[c + k];
             let ray = (fwd.0 + s * right.0, fwd.1 + s * right.1);
-            self.record_hit(c + k, hit.as_ref(), ray, view.camera.z);
+            let mut strip = super::Strip::default();
+            let face = self.cells.face(&hit);
+            self.decal_strip(&mut strip, &hit, ray, face, view.camera.z);
+            self.columns.set_decal(c + k, &strip);
         }
+    }
+
+    /// Stores 8 hits into `hits` (columns c..c + 8) as [`super::strips::Hits::record`] /
+    /// `record_none` do, and returns the picture on each hit face (NO_DECAL elsewhere).
+    #[inline(always)]
+    unsafe fn record8(
+        &mut self,
+        c: usize,
+        found: &Found,
+        (ox, oy): (f32, f32),
+        rx: __m256,
+        ry: __m256,
+    ) -> [i32; 8] {
+        let seti = _mm256_set1_epi32;
+        let cells = &self.cells;
+        let f = found.facing;
+        let across_x = _mm256_cmpgt_epi32(seti(2), f); // East or West
+        let mirrored = _mm256_or_si256(
+            _mm256_cmpeq_epi32(f, seti(F_WEST)),
+            _mm256_cmpeq_epi32(f, seti(F_NORTH)),
+        );
+        let along = pickf(
+            across_x,
+            _mm256_add_ps(_mm256_set1_ps(oy), _mm256_mul_ps(found.t, ry)),
+            _mm256_add_ps(_mm256_set1_ps(ox), _mm256_mul_ps(found.t, rx)),
+        );
+        let normal = pickf(across_x, rx, ry);
+        let mask = seti((1i32 << cells.shift) - 1);
+        let cell = _mm256_or_si256(
+            _mm256_sll_epi32(
+                _mm256_and_si256(found.cy, mask),
+                _mm_cvtsi32_si128(cells.shift as i32),
+            ),
+            _mm256_and_si256(found.cx, mask),
+        );
+        // side_index(side_of(facing)) per facing code E, W, N, S: W, E, S, N = 3, 1, 2, 0.
+        let side = _mm256_permutevar8x32_epi32(_mm256_setr_epi32(3, 1, 2, 0, 0, 0, 0, 0), f);
+        let face = _mm256_add_epi32(_mm256_slli_epi32::<2>(cell), side);
+        let hit = found.hit;
+        let byte = |table: &[u8], idx: __m256i| {
+            // SAFETY: idx indexes `table`, which has 3 spare bytes after its last entry.
+            let v = _mm256_mask_i32gather_epi32::<1>(
+                _mm256_setzero_si256(),
+                table.as_ptr() as *const i32,
+                idx,
+                hit,
+            );
+            _mm256_and_si256(v, seti(0xFF))
+        };
+        let wall = _mm256_mullo_epi32(byte(&cells.walls, cell), seti(super::TEX_STRIDE as i32));
+        let picture = pick(hit, byte(&cells.decal, face), seti(super::NO_DECAL as i32));
+        let light = _mm256_mullo_epi32(face, seti(super::WALL_SAMPLES as i32));
+        let hits = &mut self.hits;
+        // None lanes: `record_none`'s harmless values.
+        let t = pickf(hit, found.t, _mm256_set1_ps(1.0));
+        let along = pickf(hit, along, _mm256_setzero_ps());
+        let normal = pickf(hit, normal, _mm256_set1_ps(1.0));
+        hits.store8(
+            c,
+            [t, along, normal],
+            [mirrored, wall, light, hit].map(|v| _mm256_and_si256(v, hit)),
+        );
+        let mut out = [0i32; 8];
+        _mm256_storeu_si256(out.as_mut_ptr() as *mut __m256i, picture);
+        out
     }
 }
 
@@ -98,46 +180,47 @@ struct Found {
 ///
 /// # Safety
 /// `grid.sides` must hold S·S + 3 bytes, S = 1 << shift; the eye must be [`usable`].
+#[cfg(test)]
 pub(super) unsafe fn trace8(
     grid: &Grid8,
-    (ox, oy): (f32, f32),
+    origin: (f32, f32),
     rx: __m256,
     ry: __m256,
 ) -> [Option<Hit>; 8] {
-    let found = walk(grid, (ox, oy), rx, ry);
-    let lanes_f = |v: __m256| {
-        let mut a = [0f32; 8];
-        _mm256_storeu_ps(a.as_mut_ptr(), v);
-        a
-    };
-    let lanes_i = |v: __m256i| {
-        let mut a = [0i32; 8];
-        _mm256_storeu_si256(a.as_mut_ptr() as *mut __m256i, v);
-        a
-    };
-    let (t, code, hit) = (lanes_f(found.t), lanes_i(found.facing), lanes_i(found.hit));
-    let (cx, cy, rx, ry) = (
-        lanes_i(found.cx),
-        lanes_i(found.cy),
-        lanes_f(rx),
-        lanes_f(ry),
-    );
-    std::array::from_fn(|k| {
-        (hit[k] != 0).then(|| {
-            let facing = facing(code[k]);
-            // As `trace`'s `hit`: the coordinate along the face.
-            let along = match facing {
-                Facing::East | Facing::West => oy + t[k] * ry[k],
-                Facing::North | Facing::South => ox + t[k] * rx[k],
-            };
-            Hit {
-                t: t[k],
-                facing,
-                cell: (cx[k] as i64, cy[k] as i64),
-                along,
-            }
+    let found = walk(grid, origin, rx, ry);
+    std::array::from_fn(|k| found.hit(k, origin, rx, ry))
+}
+
+impl Found {
+    /// Lane k's hit as [`ray::trace`] returns it (rays `rx`, `ry` from `(ox, oy)`).
+    #[inline(always)]
+    unsafe fn hit(&self, k: usize, (ox, oy): (f32, f32), rx: __m256, ry: __m256) -> Option<Hit> {
+        let lane_f = |v: __m256| {
+            let mut a = [0f32; 8];
+            _mm256_storeu_ps(a.as_mut_ptr(), v);
+            a[k]
+        };
+        let lane_i = |v: __m256i| {
+            let mut a = [0i32; 8];
+            _mm256_storeu_si256(a.as_mut_ptr() as *mut __m256i, v);
+            a[k]
+        };
+        if lane_i(self.hit) == 0 {
+            return None;
+        }
+        let (t, facing) = (lane_f(self.t), facing(lane_i(self.facing)));
+        // As `trace`'s `hit`: the coordinate along the face.
+        let along = match facing {
+            Facing::East | Facing::West => oy + t * lane_f(ry),
+            Facing::North | Facing::South => ox + t * lane_f(rx),
+        };
+        Some(Hit {
+            t,
+            facing,
+            cell: (lane_i(self.cx) as i64, lane_i(self.cy) as i64),
+            along,
         })
-    })
+    }
 }
 
 /// Per axis: (t of the next cell boundary, t per cell, slab thickness in t), as `trace`'s

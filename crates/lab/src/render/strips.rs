@@ -76,6 +76,36 @@ impl Hits {
         self.put(c, (1.0, 0.0, 1.0), [0; 4]);
     }
 
+    /// Stores columns c..c + 8's (t, along, normal) and [mirrored, wall, light, valid]
+    /// (c + 8 ≤ W).
+    #[cfg(all(target_arch = "x86_64", target_feature = "avx2"))]
+    #[inline(always)]
+    pub(super) unsafe fn store8(
+        &mut self,
+        c: usize,
+        floats: [std::arch::x86_64::__m256; 3],
+        ints: [std::arch::x86_64::__m256i; 4],
+    ) {
+        use std::arch::x86_64::*;
+        assert!(c + 8 <= self.t.len());
+        // SAFETY: every array has t.len() entries (asserted).
+        for (a, v) in [&mut self.t, &mut self.along, &mut self.normal]
+            .into_iter()
+            .zip(floats)
+        {
+            _mm256_storeu_ps(a.as_mut_ptr().add(c), v);
+        }
+        let ints_to = [
+            &mut self.mirrored,
+            &mut self.wall,
+            &mut self.light,
+            &mut self.valid,
+        ];
+        for (a, v) in ints_to.into_iter().zip(ints) {
+            _mm256_storeu_si256(a.as_mut_ptr().add(c) as *mut __m256i, v);
+        }
+    }
+
     /// Stores column `c`'s (t, along, normal) and [mirrored, wall, light, valid], one
     /// bounds check for all.
     #[inline(always)]
