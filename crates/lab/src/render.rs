@@ -386,14 +386,32 @@ struct Columns {
     /// View-axis depth of the wall (∞ where no face was found).
     depth: Vec<f32>,
     /// Per group of [`LANES`] columns: the rows in which the row pass must look at their
-    /// strips ([`Columns::find_group_rows`]).
-    groups: Vec<GroupRows>,
+    /// strips, and a copy of the strips the AVX2 row pass reads ([`Columns::find_group_rows`]).
+    groups: Vec<Group>,
 }
 
-/// The rows in which a group of [`LANES`] columns shows wall or decal, each as rows
-/// [first, end) (empty where first ≥ end), so the row pass tests lanes only where needed.
+/// One group of [`LANES`] columns: their strips side by side (so the AVX2 row pass reads
+/// every field from one pointer at fixed offsets, and keeps its registers for the pixels),
+/// and the rows in which they show wall or decal, each as rows [first, end) (empty where
+/// first ≥ end), so the row pass tests lanes only where needed.
+#[repr(C, align(32))]
 #[derive(Clone, Copy, Debug, Default)]
-struct GroupRows {
+struct Group {
+    /// The [`Columns`] fields of the group's columns.
+    r0: [i32; LANES],
+    r1: [i32; LANES],
+    v: [i32; LANES],
+    dv: [i32; LANES],
+    base: [i32; LANES],
+    vmask: [i32; LANES],
+    shade: [i32; LANES],
+    d0: [i32; LANES],
+    d1: [i32; LANES],
+    dvv: [i32; LANES],
+    ddv: [i32; LANES],
+    dbase: [i32; LANES],
+    dmask: [i32; LANES],
+    az: [i32; LANES],
     /// Some column may show wall: (min r0, max r1).
     any_wall: (i32, i32),
     /// Every column shows wall: (max r0, min r1).
@@ -402,7 +420,7 @@ struct GroupRows {
     decal: (i32, i32),
 }
 
-impl GroupRows {
+impl Group {
     /// Whether row r lies in `rows` = [first, end).
     #[inline(always)]
     fn has((first, end): (i32, i32), r: i32) -> bool {
@@ -430,7 +448,7 @@ impl Columns {
             dmask: z(),
             az: z(),
             depth: vec![f32::INFINITY; n],
-            groups: vec![GroupRows::default(); n / LANES],
+            groups: vec![Group::default(); n / LANES],
         }
     }
 
@@ -438,6 +456,22 @@ impl Columns {
     fn find_group_rows(&mut self) {
         for (g, rows) in self.groups.iter_mut().enumerate() {
             let lanes = g * LANES..(g + 1) * LANES;
+            let copy =
+                |to: &mut [i32; LANES], from: &[i32]| to.copy_from_slice(&from[lanes.clone()]);
+            copy(&mut rows.r0, &self.r0);
+            copy(&mut rows.r1, &self.r1);
+            copy(&mut rows.v, &self.v);
+            copy(&mut rows.dv, &self.dv);
+            copy(&mut rows.base, &self.base);
+            copy(&mut rows.vmask, &self.vmask);
+            copy(&mut rows.shade, &self.shade);
+            copy(&mut rows.d0, &self.d0);
+            copy(&mut rows.d1, &self.d1);
+            copy(&mut rows.dvv, &self.dvv);
+            copy(&mut rows.ddv, &self.ddv);
+            copy(&mut rows.dbase, &self.dbase);
+            copy(&mut rows.dmask, &self.dmask);
+            copy(&mut rows.az, &self.az);
             let (r0, r1) = (&self.r0[lanes.clone()], &self.r1[lanes.clone()]);
             let (d0, d1) = (&self.d0[lanes.clone()], &self.d1[lanes]);
             let min = |a: &[i32]| a.iter().copied().fold(i32::MAX, i32::min);
@@ -454,7 +488,7 @@ impl Columns {
     /// Whether any column of lane group `g` (of [`LANES`]) shows a decal in row `r`.
     #[inline(always)]
     fn decal_in_row(&self, g: usize, r: i32) -> bool {
-        GroupRows::has(self.groups[g].decal, r)
+        Group::has(self.groups[g].decal, r)
     }
 
     /// Stores column `c`'s strip.

@@ -4,16 +4,16 @@
 //! One loop per row kind — sky rows above the horizon, floor rows below — so the 8-pixel
 //! step tests neither the row kind nor, in whole groups, the end of the row; the wall
 //! overlay ([`Renderer::wall8`]) is shared by both. Each group of 8 columns knows the rows
-//! where all, some or none of its columns show wall ([`GroupRows`]): all-wall steps skip
-//! the sky or floor, no-wall steps the wall lanes' mask. Whole groups are stored as 32
-//! bytes (the 8 past the group's 24 are rewritten by the next group or row), all but the
-//! row's last.
+//! where all, some or none of its columns show wall ([`Group`], which also holds a copy of
+//! its strips, read from one pointer): all-wall steps skip the sky or floor, no-wall steps
+//! the wall lanes' mask. Whole groups are stored as 32 bytes (the 8 past the group's 24 are
+//! rewritten by the next group or row), all but the row's last.
 
 #![cfg(all(target_arch = "x86_64", target_feature = "avx2"))]
 
 use super::strips::{mip_level8, sat_i32};
 use super::{
-    FloorRow, GroupRows, Renderer, View, FIXED, FLOOR_STRIDE_LOG2, FLOOR_Z, LANES, TEXELS_PER_UNIT,
+    FloorRow, Group, Renderer, View, FIXED, FLOOR_STRIDE_LOG2, FLOOR_Z, LANES, TEXELS_PER_UNIT,
 };
 use std::arch::x86_64::*;
 
@@ -33,7 +33,7 @@ struct Floor8 {
 /// One kind of row, group by group: [`RowKind::group`] gives the 8 pixels of columns
 /// c..c + 8, called for c = 0, 8, 16, … in order.
 trait RowKind {
-    unsafe fn group(&mut self, c: usize, rows: &GroupRows) -> __m256i;
+    unsafe fn group(&mut self, c: usize, rows: &Group) -> __m256i;
 }
 
 /// A row above the horizon: sky, overlaid by wall.
@@ -47,18 +47,18 @@ struct SkyRow<'a> {
 
 impl RowKind for SkyRow<'_> {
     #[inline(always)]
-    unsafe fn group(&mut self, c: usize, rows: &GroupRows) -> __m256i {
+    unsafe fn group(&mut self, c: usize, rows: &Group) -> __m256i {
         let me = self.renderer;
-        if GroupRows::has(rows.all_wall, _mm256_cvtsi256_si32(self.rv)) {
+        if Group::has(rows.all_wall, _mm256_cvtsi256_si32(self.rv)) {
             let all = _mm256_set1_epi32(-1);
-            return me.wall8(c, rows, self.rv, all, _mm256_setzero_si256());
+            return me.wall8(rows, self.rv, all, _mm256_setzero_si256());
         }
         // SAFETY: the padded tables hold W rounded up to 8 entries per row.
-        let az = load(me.columns.az.as_ptr().add(c));
+        let az = lanes(&rows.az);
         let idx = _mm256_or_si256(load(self.sky_row.add(c)), az);
         // SAFETY: row < rows and az < P, so idx < rows · P = texels.len().
         let px = _mm256_i32gather_epi32::<4>(me.sky.texels.as_ptr() as *const i32, idx);
-        me.some_wall8(c, rows, self.rv, px)
+        me.some_wall8(rows, self.rv, px)
     }
 }
 
@@ -72,10 +72,10 @@ struct FloorRow8<'a> {
 
 impl RowKind for FloorRow8<'_> {
     #[inline(always)]
-    unsafe fn group(&mut self, c: usize, rows: &GroupRows) -> __m256i {
+    unsafe fn group(&mut self, _c: usize, rows: &Group) -> __m256i {
         let me = self.renderer;
         let floor = &mut self.floor;
-        let all_wall = GroupRows::has(rows.all_wall, _mm256_cvtsi256_si32(self.rv));
+        let all_wall = Group::has(rows.all_wall, _mm256_cvtsi256_si32(self.rv));
         let px = if all_wall {
             _mm256_setzero_si256()
         } else {
@@ -84,9 +84,9 @@ impl RowKind for FloorRow8<'_> {
         floor.fx = _mm256_add_epi32(floor.fx, floor.dfx);
         floor.fy = _mm256_add_epi32(floor.fy, floor.dfy);
         if all_wall {
-            return me.wall8(c, rows, self.rv, _mm256_set1_epi32(-1), px);
+            return me.wall8(rows, self.rv, _mm256_set1_epi32(-1), px);
         }
-        me.some_wall8(c, rows, self.rv, px)
+        me.some_wall8(rows, self.rv, px)
     }
 }
 
@@ -190,21 +190,19 @@ impl Renderer {
         std::array::from_fn(|k| FloorRow::new([fx[k], fy[k], dfx[k], dfy[k]], level[k] as usize))
     }
 
-    /// `px` with the wall texels of columns c..c + 8 in the lanes that show wall in row `rv`
+    /// `px` with the wall texels of group `rows` in the lanes that show wall in row `rv`
     /// (r0 ≤ r < r1), for a group not all wall.
     #[inline(always)]
-    unsafe fn some_wall8(&self, c: usize, rows: &GroupRows, rv: __m256i, px: __m256i) -> __m256i {
-        if !GroupRows::has(rows.any_wall, _mm256_cvtsi256_si32(rv)) {
+    unsafe fn some_wall8(&self, rows: &Group, rv: __m256i, px: __m256i) -> __m256i {
+        if !Group::has(rows.any_wall, _mm256_cvtsi256_si32(rv)) {
             return px;
         }
-        let cols = &self.columns;
-        // SAFETY: the column arrays hold W rounded up to 8 entries.
-        let (r0, r1) = (load(cols.r0.as_ptr().add(c)), load(cols.r1.as_ptr().add(c)));
+        let (r0, r1) = (lanes(&rows.r0), lanes(&rows.r1));
         let wall = _mm256_andnot_si256(_mm256_cmpgt_epi32(r0, rv), _mm256_cmpgt_epi32(r1, rv));
         if _mm256_testz_si256(wall, wall) != 0 {
             return px;
         }
-        self.wall8(c, rows, rv, wall, px)
+        self.wall8(rows, rv, wall, px)
     }
 
     /// Floor texels of 8 columns, lit by the quads' bilinear light.
@@ -236,20 +234,11 @@ impl Renderer {
         shade8(_mm256_i32gather_epi32::<4>(floors, t), light)
     }
 
-    /// `px` with the wall (and decal) texels of columns c..c + 8 (group `rows`) in the lanes
+    /// `px` with the wall (and decal) texels of the columns of group `rows` in the lanes
     /// of `wall` (`rv` = the row in every lane).
     #[inline(always)]
-    unsafe fn wall8(
-        &self,
-        c: usize,
-        rows: &GroupRows,
-        rv: __m256i,
-        wall: __m256i,
-        px: __m256i,
-    ) -> __m256i {
-        let cols = &self.columns;
-        // SAFETY (all loads): the column arrays hold W rounded up to 8 entries.
-        let ld = |v: &Vec<i32>| load(v.as_ptr().add(c));
+    unsafe fn wall8(&self, rows: &Group, rv: __m256i, wall: __m256i, px: __m256i) -> __m256i {
+        let (cols, ld) = (rows, |v: &[i32; LANES]| lanes(v));
         let v = _mm256_add_epi32(ld(&cols.v), _mm256_mullo_epi32(rv, ld(&cols.dv)));
         let t = _mm256_add_epi32(
             ld(&cols.base),
@@ -259,7 +248,7 @@ impl Renderer {
         // SAFETY: for wall lanes, base + (v & vmask) lies inside the column's mip; other
         // lanes are not loaded (mask).
         let mut texel = _mm256_mask_i32gather_epi32::<4>(px, walls, t, wall);
-        if GroupRows::has(rows.decal, _mm256_cvtsi256_si32(rv)) {
+        if Group::has(rows.decal, _mm256_cvtsi256_si32(rv)) {
             let (d0, d1) = (ld(&cols.d0), ld(&cols.d1));
             let shown = _mm256_andnot_si256(_mm256_cmpgt_epi32(d0, rv), _mm256_cmpgt_epi32(d1, rv));
             let decal = _mm256_and_si256(wall, shown);
@@ -275,6 +264,12 @@ impl Renderer {
         }
         _mm256_blendv_epi8(px, shade8(texel, ld(&cols.shade)), wall)
     }
+}
+
+/// A group field's 8 lanes.
+#[inline(always)]
+unsafe fn lanes(v: &[i32; LANES]) -> __m256i {
+    _mm256_loadu_si256(v.as_ptr() as *const __m256i)
 }
 
 /// 8 i32 from `p` (unaligned).
@@ -344,7 +339,7 @@ unsafe fn pack8(px: __m256i) -> __m256i {
 /// pixels it returns at `row` (3 W bytes, followed by at least 8 more unless it is the last
 /// group of the last row: only the row's last whole group is stored without them).
 #[inline(always)]
-unsafe fn for_groups(w: usize, groups: &[GroupRows], row: *mut u8, kind: &mut impl RowKind) {
+unsafe fn for_groups(w: usize, groups: &[Group], row: *mut u8, kind: &mut impl RowKind) {
     let full = w / LANES;
     assert!(groups.len() >= w.div_ceil(LANES));
     for (g, rows) in groups[..full.saturating_sub(1)].iter().enumerate() {
