@@ -3,7 +3,7 @@
 //!
 //! One loop per row kind — sky rows above the horizon, floor rows below — so the 8-pixel
 //! step tests neither the row kind nor, in whole groups, the end of the row; the wall
-//! overlay ([`Renderer::wall8`]) is shared by both. Each group of 8 columns knows the rows
+//! overlay ([`Tables::wall8`]) is shared by both. Each group of 8 columns knows the rows
 //! where all, some or none of its columns show wall ([`Group`], which also holds a copy of
 //! its strips, read from one pointer): all-wall steps skip the sky or floor, no-wall steps
 //! the wall lanes' mask. Whole groups are stored as 32 bytes (the 8 past the group's 24 are
@@ -30,6 +30,19 @@ struct Floor8 {
     off: __m256i,
 }
 
+/// The tables the row pass samples, as raw pointers held in locals: loads through
+/// `&Renderer` would be repeated after every store to the frame (it might alias them).
+#[derive(Clone, Copy)]
+struct Tables {
+    walls: *const i32,
+    decals: *const i32,
+    floors: *const i32,
+    sky: *const i32,
+    /// The floor quads ([`super::CellTable::quads`]) and the cell table's shift.
+    quads: *const i32,
+    shift: i32,
+}
+
 /// One kind of row, group by group: [`RowKind::group`] gives the 8 pixels of columns
 /// c..c + 8, called for c = 0, 8, 16, … in order.
 trait RowKind {
@@ -37,18 +50,18 @@ trait RowKind {
 }
 
 /// A row above the horizon: sky, overlaid by wall.
-struct SkyRow<'a> {
-    renderer: &'a Renderer,
+struct SkyRow {
+    tables: Tables,
     /// The row in every lane.
     rv: __m256i,
     /// The row's panorama rows, per column.
     sky_row: *const i32,
 }
 
-impl RowKind for SkyRow<'_> {
+impl RowKind for SkyRow {
     #[inline(always)]
     unsafe fn group(&mut self, c: usize, rows: &Group) -> __m256i {
-        let me = self.renderer;
+        let me = &self.tables;
         if Group::has(rows.all_wall, _mm256_cvtsi256_si32(self.rv)) {
             let all = _mm256_set1_epi32(-1);
             return me.wall8(rows, self.rv, all, _mm256_setzero_si256());
@@ -57,23 +70,23 @@ impl RowKind for SkyRow<'_> {
         let az = lanes(&rows.az);
         let idx = _mm256_or_si256(load(self.sky_row.add(c)), az);
         // SAFETY: row < rows and az < P, so idx < rows · P = texels.len().
-        let px = _mm256_i32gather_epi32::<4>(me.sky.texels.as_ptr() as *const i32, idx);
+        let px = _mm256_i32gather_epi32::<4>(me.sky, idx);
         me.some_wall8(rows, self.rv, px)
     }
 }
 
 /// A row below the horizon: floor, overlaid by wall.
-struct FloorRow8<'a> {
-    renderer: &'a Renderer,
+struct FloorRow8 {
+    tables: Tables,
     /// The row in every lane.
     rv: __m256i,
     floor: Floor8,
 }
 
-impl RowKind for FloorRow8<'_> {
+impl RowKind for FloorRow8 {
     #[inline(always)]
     unsafe fn group(&mut self, _c: usize, rows: &Group) -> __m256i {
-        let me = self.renderer;
+        let me = &self.tables;
         let floor = &mut self.floor;
         let all_wall = Group::has(rows.all_wall, _mm256_cvtsi256_si32(self.rv));
         let px = if all_wall {
@@ -122,6 +135,15 @@ impl Renderer {
         let (w, groups) = (self.width, &self.columns.groups[..]);
         assert!(out.len() >= w * self.height * 3);
         let mut floors = [FloorRow::new([0; 4], 0); LANES];
+        let tex = self.textures;
+        let tables = Tables {
+            walls: tex.walls.as_ptr() as *const i32,
+            decals: tex.decals.as_ptr() as *const i32,
+            floors: tex.floors.as_ptr() as *const i32,
+            sky: self.sky.texels.as_ptr() as *const i32,
+            quads: self.cells.quads.as_ptr() as *const i32,
+            shift: self.cells.shift as i32,
+        };
         for r in 0..self.height {
             // SAFETY: row r < H of `out` (asserted above).
             let row = out.as_mut_ptr().add(r * w * 3);
@@ -130,7 +152,7 @@ impl Renderer {
                 // SAFETY: row r < sky_rows of the padded table.
                 let sky_row = self.sky_row.as_ptr().add(r * self.columns.az.len());
                 let mut kind = SkyRow {
-                    renderer: self,
+                    tables,
                     rv,
                     sky_row,
                 };
@@ -141,11 +163,7 @@ impl Renderer {
                     floors = self.floor_rows8(view, i);
                 }
                 let floor = Floor8::new(&floors[i % LANES]);
-                let mut kind = FloorRow8 {
-                    renderer: self,
-                    rv,
-                    floor,
-                };
+                let mut kind = FloorRow8 { tables, rv, floor };
                 for_groups(w, groups, row, &mut kind);
             }
         }
@@ -189,7 +207,9 @@ impl Renderer {
         let level = lanes(level);
         std::array::from_fn(|k| FloorRow::new([fx[k], fy[k], dfx[k], dfy[k]], level[k] as usize))
     }
+}
 
+impl Tables {
     /// `px` with the wall texels of group `rows` in the lanes that show wall in row `rv`
     /// (r0 ≤ r < r1), for a group not all wall.
     #[inline(always)]
@@ -208,7 +228,7 @@ impl Renderer {
     /// Floor texels of 8 columns, lit by the quads' bilinear light.
     #[inline(always)]
     unsafe fn floor8(&self, f: &Floor8) -> __m256i {
-        let shift = self.cells.shift as i32;
+        let shift = self.shift;
         let qmask = _mm256_set1_epi32((2i32 << shift) - 1);
         let (qy, qx) = (_mm256_srai_epi32::<15>(f.fy), _mm256_srai_epi32::<15>(f.fx));
         let quad = _mm256_or_si256(
@@ -216,7 +236,7 @@ impl Renderer {
             _mm256_and_si256(qx, qmask),
         );
         // SAFETY: quad < 4·S·S = quads.len() (both coordinates masked).
-        let corners = fetch(self.cells.quads.as_ptr() as *const i32, quad);
+        let corners = fetch(self.quads, quad);
         let base =
             _mm256_slli_epi32::<{ FLOOR_STRIDE_LOG2 as i32 }>(_mm256_srli_epi32::<24>(corners));
         let byte = _mm256_set1_epi32(0xFF);
@@ -229,9 +249,8 @@ impl Renderer {
             _mm256_add_epi32(base, f.off),
             _mm256_or_si256(_mm256_sll_epi32(tv, f.vshift), u),
         );
-        let floors = self.textures.floors.as_ptr() as *const i32;
         // SAFETY: base is a floor texture's start and the offset lies inside its mip.
-        shade8(_mm256_i32gather_epi32::<4>(floors, t), light)
+        shade8(_mm256_i32gather_epi32::<4>(self.floors, t), light)
     }
 
     /// `px` with the wall (and decal) texels of the columns of group `rows` in the lanes
@@ -244,10 +263,9 @@ impl Renderer {
             ld(&cols.base),
             _mm256_and_si256(_mm256_srai_epi32::<16>(v), ld(&cols.vmask)),
         );
-        let walls = self.textures.walls.as_ptr() as *const i32;
         // SAFETY: for wall lanes, base + (v & vmask) lies inside the column's mip; other
         // lanes are not loaded (mask).
-        let mut texel = _mm256_mask_i32gather_epi32::<4>(px, walls, t, wall);
+        let mut texel = _mm256_mask_i32gather_epi32::<4>(px, self.walls, t, wall);
         if Group::has(rows.decal, _mm256_cvtsi256_si32(rv)) {
             let (d0, d1) = (ld(&cols.d0), ld(&cols.d1));
             let shown = _mm256_andnot_si256(_mm256_cmpgt_epi32(d0, rv), _mm256_cmpgt_epi32(d1, rv));
@@ -257,10 +275,9 @@ impl Renderer {
                 ld(&cols.dbase),
                 _mm256_and_si256(_mm256_srai_epi32::<16>(dv), ld(&cols.dmask)),
             );
-            let decals = self.textures.decals.as_ptr() as *const i32;
             // SAFETY: for decal lanes, dbase + (dv & dmask) lies inside the column's decal
             // mip; other lanes are not loaded.
-            texel = _mm256_mask_i32gather_epi32::<4>(texel, decals, dt, decal);
+            texel = _mm256_mask_i32gather_epi32::<4>(texel, self.decals, dt, decal);
         }
         _mm256_blendv_epi8(px, shade8(texel, ld(&cols.shade)), wall)
     }
