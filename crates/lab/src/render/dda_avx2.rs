@@ -57,9 +57,11 @@ impl Renderer {
         let origin = (view.camera.x, view.camera.y);
         let found = walk(&grid, origin, rx, ry);
         let pictures = self.record8(c, &found, origin, rx, ry);
-        let empty = super::Strip::default();
+        // No decal rows (d0 = d1 = 0), except where the face has a picture.
+        let cols = &mut self.columns;
+        cols.d0[c..c + 8].fill(0);
+        cols.d1[c..c + 8].fill(0);
         for (k, &picture) in pictures.iter().enumerate() {
-            self.columns.set_decal(c + k, &empty);
             if picture == super::NO_DECAL as i32 {
                 continue;
             }
