@@ -460,25 +460,17 @@ fn a_read_only_checkpoint_directory_gives_eacces_with_the_same_promise() {
     let out = dir.path().join("run");
     let before = run_to_64_frames(&out);
     // The run directory stays writable, its checkpoints directory is read-only. Root ignores
-    // permission bits, so as root the resume runs as `nobody` (setpriv), the run directory
-    // theirs and the checkpoints directory root's.
+    // permission bits through CAP_DAC_OVERRIDE, so as root the resume runs without it (and
+    // without CAP_DAC_READ_SEARCH): still root, owner of every file, but bound by the modes.
     let ckpts = out.join("checkpoints");
     std::fs::set_permissions(&ckpts, std::fs::Permissions::from_mode(0o555)).unwrap();
     let launcher = if unsafe { libc::geteuid() } == 0 {
-        let nobody = 65534;
-        std::fs::set_permissions(dir.path(), std::fs::Permissions::from_mode(0o755)).unwrap();
-        let chowned = Command::new("chown")
-            .args(["-R", &format!("{nobody}:{nobody}")])
-            .arg(&out)
-            .status()
-            .unwrap();
-        assert!(chowned.success());
-        std::os::unix::fs::chown(&ckpts, Some(0), Some(0)).unwrap();
-        format!("setpriv --reuid={nobody} --regid={nobody} --clear-groups")
+        "setpriv --bounding-set=-dac_override,-dac_read_search"
     } else {
-        String::new()
+        ""
     };
-    let o = resume_under("true", &launcher, &out);
+    let o = resume_under("true", launcher, &out);
+    std::fs::set_permissions(&ckpts, std::fs::Permissions::from_mode(0o755)).unwrap();
     assert_refused_checkpoint_write(&o, &out, &before, "Permission denied");
 }
 
