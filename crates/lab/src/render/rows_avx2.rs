@@ -159,7 +159,7 @@ impl Renderer {
                 for_groups(w, groups, row, &mut kind);
             } else {
                 let i = r - self.sky_rows;
-                if i % LANES == 0 {
+                if i.is_multiple_of(LANES) {
                     floors = self.floor_rows8(view, i);
                 }
                 let floor = Floor8::new(&floors[i % LANES]);
