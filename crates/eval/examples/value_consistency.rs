@@ -41,7 +41,10 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         );
         let (out, next) = tch::no_grad(|| net.step(&o, &p, &r, &d, &state))?;
         state = next;
-        (obs.push(o), acts.push(p), rews.push(r), dones.push(d));
+        obs.push(o);
+        acts.push(p);
+        rews.push(r);
+        dones.push(d);
         vals.push(out.baseline.to_kind(Kind::Float));
         out.action.copy_data(&mut actions, worlds);
         lab.step(&actions, &mut buf)?;
