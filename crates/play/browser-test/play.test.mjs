@@ -94,7 +94,9 @@ async function watch(page) {
     poseTrue: document.getElementById("pose-true").textContent,
     posePred: document.getElementById("pose-pred").textContent,
   }));
-  check(rate.page_fps > 10, `frames stream while watching (${rate.page_fps}/s)`);
+  // Streaming, not speed: the rate depends on the machine and its load (8.5/s was seen under a
+  // busy CI); the play server's speed is measured in docs/PERFORMANCE.md, not in tests.
+  check(rate.page_fps > 1, `frames stream while watching (${rate.page_fps}/s)`);
   check((await pixels(page)) !== before, "the agent moves the view");
   check(s.maps === "flex", "the maps are shown");
   check(s.truth.map.length === s.truth.size ** 2 && s.predicted.map.length === s.truth.size ** 2, "both maps");
