@@ -74,8 +74,8 @@ pub use config::{
 };
 pub use cuda::cuda_device;
 pub use learner::{
-    load_network, lr_at, AuxTerm, Batch, Learner, LossTerms, UpdateReport, UpdateTimings,
-    POSITION_SCALE,
+    live_fraction, load_network, lr_at, AuxTerm, Batch, Learner, LossTerms, UpdateReport,
+    UpdateTimings, POSITION_SCALE,
 };
 pub use memory::retain_freed_memory;
 pub use net::{parameter_count, CoreState, NetOutput, Network, StepOutput};
