@@ -155,6 +155,13 @@ pub struct Hyper {
     /// ends spread over batches as with DMLab actors started at different times (the cut
     /// first episodes are not logged); default false (all actors start together).
     pub stagger_episodes: bool,
+    /// Share of each learner batch drawn uniformly from the newest `replay_capacity`
+    /// trajectories instead of fresh from the actors ([`crate::replay`]); 0 (default) = none,
+    /// as in the thesis. Frames count only the fresh trajectories, so a run makes
+    /// 1/(1 − share) times the updates per frame.
+    pub replay_fraction: f64,
+    /// Trajectories the replay buffer keeps; default 256.
+    pub replay_capacity: usize,
 }
 
 impl Default for Hyper {
@@ -180,6 +187,8 @@ impl Default for Hyper {
             lr_anneal_frames: 0,
             diagnostics_every: 100,
             stagger_episodes: false,
+            replay_fraction: 0.0,
+            replay_capacity: 256,
         }
     }
 }
@@ -366,6 +375,8 @@ pub const FIELDS: &[(&str, &str)] = &[
     ("hyper.lr_anneal_frames", "0 (= total_frames) ..= 10^12"),
     ("hyper.diagnostics_every", "0 (never) ..= 10^9 updates"),
     ("hyper.stagger_episodes", "true | false"),
+    ("hyper.replay_fraction", "0 <= x < 1"),
+    ("hyper.replay_capacity", "1 ..= 100000 trajectories"),
     ("threads.env", "1 ..= 256"),
     ("threads.inference", "1 ..= 256"),
     ("threads.learner", "1 ..= 256"),
@@ -477,6 +488,10 @@ impl ExperimentConfig {
             0,
             1_000_000_000,
         )?;
+        if !(0.0..1.0).contains(&h.replay_fraction) {
+            return Err(invalid("hyper.replay_fraction", h.replay_fraction));
+        }
+        range_u("hyper.replay_capacity", h.replay_capacity as u64, 1, 100_000)?;
         if !(0.0..1.0).contains(&h.rmsprop_decay) {
             return Err(invalid("hyper.rmsprop_decay", h.rmsprop_decay));
         }
@@ -528,7 +543,14 @@ impl ExperimentConfig {
         }
     }
 
-    /// Environment frames consumed by one learner update: B × T × action repeat (AGENT_SPEC §5.10).
+    /// Fresh trajectories in a batch once the replay buffer is full enough to replay
+    /// (B without replay).
+    pub fn fresh_per_batch(&self) -> usize {
+        crate::replay::fresh_per_batch(self.hyper.batch_size, self.hyper.replay_fraction)
+    }
+
+    /// Environment frames consumed by one learner update: B × T × action repeat (AGENT_SPEC §5.10);
+    /// with replay, updates that replay consume only their fresh share of it.
     pub fn frames_per_update(&self) -> u64 {
         (self.hyper.batch_size * self.hyper.unroll_length * self.hyper.action_repeat) as u64
     }

@@ -6,6 +6,7 @@
 //! - [`trajectory`]: the actor–learner contract, a time-major [`Trajectory`] of T+1 steps.
 //! - actors with batched inference (one forward pass per step over all actors of a group),
 //!   [`params`] publishing, and the learner loop in [`run::train`].
+//! - [`replay`]: the optional replayed share of each learner batch.
 //! - [`curriculum`]: stages 1 → 4 of Table 5-1, each starting from the previous network.
 //! - [`checkpoint`], [`output`], [`tensorboard`]: what a run leaves on disk (the run-directory
 //!   contract is in [`output`]).
@@ -34,6 +35,7 @@ pub mod marginals;
 pub mod output;
 pub mod params;
 pub mod progress;
+pub mod replay;
 pub mod run;
 pub mod signal;
 pub mod tensorboard;

@@ -41,7 +41,7 @@ pub struct EnvStep<'a> {
 /// `x_i`; it is the "previous action" input of step i. `logits[i]` are the behaviour logits of
 /// `action[i]`. So the learner's transition t = 0..T−1 is (x_t, a_t = action[t+1],
 /// μ = logits[t+1], r_t = reward[t+1], done_t = done[t+1]).
-#[derive(Clone, Debug, PartialEq)]
+#[derive(Clone, Debug, Default, PartialEq)]
 pub struct Trajectory {
     /// The actor (world index) that produced it.
     pub actor: usize,

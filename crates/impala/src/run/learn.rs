@@ -18,6 +18,7 @@ use crate::batch::BatchBuilder;
 use crate::error::TrainError;
 use crate::marginals::Marginals;
 use crate::progress::Progress;
+use crate::replay::Replay;
 use crate::trajectory::Trajectory;
 
 /// How the loop ended: by a stop request, or with a failure to report after shutting down.
@@ -45,6 +46,7 @@ pub(super) struct LearnerLoop<'a> {
     pub session_start_frames: u64,
     pub env_start: u64,
     builder: BatchBuilder,
+    replay: Replay,
     marginals: Marginals,
     bad_streak: usize,
     last_checkpoint: Instant,
@@ -72,6 +74,10 @@ impl<'a> LearnerLoop<'a> {
             session_start_frames: frames,
             env_start: frames,
             builder: BatchBuilder::new(&prep.acfg),
+            replay: Replay::new(
+                if cfg.hyper.replay_fraction > 0.0 { cfg.hyper.replay_capacity } else { 0 },
+                cfg.seed,
+            ),
             marginals: Marginals::default(),
             bad_streak: 0,
             last_checkpoint: Instant::now(),
@@ -131,12 +137,16 @@ impl<'a> LearnerLoop<'a> {
                     return Ok(LoopEnd::failed(e));
                 }
             }
-            if batch.len() < cfg.hyper.batch_size {
+            // Once the buffer holds a batch, the replayed share is drawn from it.
+            let replaying = self.replay.len() >= cfg.hyper.batch_size;
+            let fresh = if replaying { cfg.fresh_per_batch() } else { cfg.hyper.batch_size };
+            if batch.len() < fresh {
                 continue;
             }
+            self.replay.sample_into(cfg.hyper.batch_size - fresh, &mut batch);
             let waited = wait_start.elapsed().as_secs_f64();
             if let Some(failure) =
-                self.update(learner, &mut batch, actors, episodes, log, waited)?
+                self.update(learner, &mut batch, fresh, actors, episodes, log, waited)?
             {
                 return Ok(LoopEnd::failed(failure));
             }
@@ -191,12 +201,15 @@ impl<'a> LearnerLoop<'a> {
         Ok(failure)
     }
 
-    /// One update on the B trajectories of `batch` (returned to the actors as buffers).
-    /// `Ok(Some(failure))`: the run must stop (divergence, a learner error).
+    /// One update on the B trajectories of `batch`, of which the first `fresh` came from the
+    /// actors (kept for replay, then returned to them as buffers) and the rest are replayed
+    /// copies. `Ok(Some(failure))`: the run must stop (divergence, a learner error).
+    #[allow(clippy::too_many_arguments)]
     fn update(
         &mut self,
         learner: &mut agent::Learner,
         batch: &mut Vec<Trajectory>,
+        fresh: usize,
         actors: &ActorPool,
         episodes: &mut EpisodeLog,
         log: &mut UpdateLog,
@@ -204,7 +217,8 @@ impl<'a> LearnerLoop<'a> {
     ) -> Result<Option<TrainError>, TrainError> {
         let cfg = &self.opts.config;
         let steps = self.pos.steps;
-        // Policy lag = updates since acting.
+        let batch_size = batch.len();
+        // Policy lag = updates since acting (replayed trajectories included).
         let lags: Vec<u64> = batch
             .iter()
             .map(|t| steps.saturating_sub(t.param_version.min(steps)))
@@ -227,9 +241,11 @@ impl<'a> LearnerLoop<'a> {
         let result = learner.update_diagnosed(&tensors, lr, diagnose);
         drop(tensors);
         let dt = t0.elapsed().as_secs_f64();
-        for t in batch.drain(..) {
+        for t in batch.drain(..fresh) {
+            self.replay.push(&t);
             let _ = actors.recycle.try_send(t);
         }
+        batch.clear(); // the replayed copies
         let report = match result {
             Ok(report) => report,
             Err(agent::AgentError::NonFinite { what, value }) => {
@@ -247,7 +263,7 @@ impl<'a> LearnerLoop<'a> {
             Err(e) => return Ok(Some(agent_error(e))),
         };
         self.bad_streak = 0;
-        self.pos.frames += cfg.frames_per_update();
+        self.pos.frames += (fresh * cfg.hyper.unroll_length * cfg.hyper.action_repeat) as u64;
         self.pos.steps += 1;
         let published = Instant::now();
         actors.params.publish(learner, self.pos.steps)?;
@@ -288,6 +304,7 @@ impl<'a> LearnerLoop<'a> {
             ("perf/env_fps".into(), env_fps),
             ("perf/policy_lag".into(), lag),
             ("perf/policy_lag_max".into(), max_lag as f64),
+            ("perf/replayed".into(), (batch_size - fresh) as f64),
             ("perf/queue_fill".into(), queue_fill),
             ("perf/update_s".into(), dt),
             ("perf/skipped_updates".into(), self.pos.skipped as f64),
