@@ -491,7 +491,12 @@ impl ExperimentConfig {
         if !(0.0..1.0).contains(&h.replay_fraction) {
             return Err(invalid("hyper.replay_fraction", h.replay_fraction));
         }
-        range_u("hyper.replay_capacity", h.replay_capacity as u64, 1, 100_000)?;
+        range_u(
+            "hyper.replay_capacity",
+            h.replay_capacity as u64,
+            1,
+            100_000,
+        )?;
         if !(0.0..1.0).contains(&h.rmsprop_decay) {
             return Err(invalid("hyper.rmsprop_decay", h.rmsprop_decay));
         }

@@ -99,9 +99,15 @@ mod tests {
         let actors = |v: &[Trajectory]| v.iter().map(|t| t.actor).collect::<Vec<_>>();
         assert_eq!(actors(&sa), actors(&sb), "same seed, same draws");
         let drawn = actors(&sa);
-        assert!(drawn.iter().all(|&i| (2..5).contains(&i)), "only the newest 3: {drawn:?}");
+        assert!(
+            drawn.iter().all(|&i| (2..5).contains(&i)),
+            "only the newest 3: {drawn:?}"
+        );
         for i in 2..5 {
-            assert!(drawn.contains(&i), "uniform draws reach every entry: {drawn:?}");
+            assert!(
+                drawn.contains(&i),
+                "uniform draws reach every entry: {drawn:?}"
+            );
         }
         let mut other = Replay::new(3, 8);
         (0..5).for_each(|i| other.push(&trajectory(i)));

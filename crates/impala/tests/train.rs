@@ -270,3 +270,28 @@ fn repeated_non_finite_losses_stop_the_run_and_keep_the_last_good_checkpoint() {
         .0;
     assert_eq!(newest, 80);
 }
+
+#[test]
+fn replay_fills_each_batch_with_copies_and_counts_only_fresh_frames() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("run");
+    let mut cfg = tiny(&out, 120);
+    cfg.hyper.replay_fraction = 0.5;
+    cfg.hyper.replay_capacity = 4;
+    let outcome = train(quiet(cfg)).unwrap();
+    // Update 0 is all fresh (empty buffer, 40 frames); from then on 1 fresh + 1 replayed.
+    let lines = jsonl(&RunDir::new(&out).learner());
+    let frames: Vec<u64> = lines
+        .iter()
+        .map(|l| l["frames"].as_u64().unwrap())
+        .collect();
+    let replayed: Vec<f64> = lines
+        .iter()
+        .map(|l| l["perf/replayed"].as_f64().unwrap())
+        .collect();
+    assert_eq!(frames, [40, 60, 80, 100, 120]);
+    assert_eq!(replayed, [0.0, 1.0, 1.0, 1.0, 1.0]);
+    assert_eq!(outcome.summary.steps, 5);
+    let written = std::fs::read_to_string(RunDir::new(&out).config()).unwrap();
+    assert!(written.contains("replay_fraction = 0.5"), "{written}");
+}

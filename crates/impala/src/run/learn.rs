@@ -75,7 +75,11 @@ impl<'a> LearnerLoop<'a> {
             env_start: frames,
             builder: BatchBuilder::new(&prep.acfg),
             replay: Replay::new(
-                if cfg.hyper.replay_fraction > 0.0 { cfg.hyper.replay_capacity } else { 0 },
+                if cfg.hyper.replay_fraction > 0.0 {
+                    cfg.hyper.replay_capacity
+                } else {
+                    0
+                },
                 cfg.seed,
             ),
             marginals: Marginals::default(),
@@ -139,11 +143,16 @@ impl<'a> LearnerLoop<'a> {
             }
             // Once the buffer holds a batch, the replayed share is drawn from it.
             let replaying = self.replay.len() >= cfg.hyper.batch_size;
-            let fresh = if replaying { cfg.fresh_per_batch() } else { cfg.hyper.batch_size };
+            let fresh = if replaying {
+                cfg.fresh_per_batch()
+            } else {
+                cfg.hyper.batch_size
+            };
             if batch.len() < fresh {
                 continue;
             }
-            self.replay.sample_into(cfg.hyper.batch_size - fresh, &mut batch);
+            self.replay
+                .sample_into(cfg.hyper.batch_size - fresh, &mut batch);
             let waited = wait_start.elapsed().as_secs_f64();
             if let Some(failure) =
                 self.update(learner, &mut batch, fresh, actors, episodes, log, waited)?
