@@ -232,6 +232,34 @@ fn window_loss(
     }
 }
 
+/// Flat indices into [S·W] of B windows of T steps: window k covers steps `starts[k]..+T` of
+/// world `worlds_idx[k]`; [T·B], time-major.
+fn window_index(starts: &[i64], worlds_idx: &[i64], t: i64, worlds: i64) -> Tensor {
+    let b = starts.len() as i64;
+    let time = Tensor::from_slice(starts).unsqueeze(0)
+        + Tensor::arange(t, (Kind::Int64, Device::Cpu)).unsqueeze(1); // [T, B]
+    let world = Tensor::from_slice(worlds_idx)
+        .unsqueeze(0)
+        .expand([t, b], false);
+    (time * worlds + world).view([-1])
+}
+
+/// The windows `index` of a recording [S, W, …] as [T, B, …].
+fn gather(x: &Tensor, index: &Tensor, t: i64, b: i64) -> Tensor {
+    let size = x.size();
+    let flat: Vec<i64> = [size[0] * size[1]]
+        .into_iter()
+        .chain(size[2..].iter().copied())
+        .collect();
+    let out: Vec<i64> = [t, b]
+        .into_iter()
+        .chain(size[2..].iter().copied())
+        .collect();
+    x.reshape(flat.as_slice())
+        .index_select(0, index)
+        .view(out.as_slice())
+}
+
 enum Opt {
     RmsProp(RmsProp, f64),
     Adam(nn::Optimizer),
@@ -329,8 +357,6 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let train: Vec<i64> = (0..worlds as i64 - 4).collect();
     let held_out: Vec<i64> = (worlds as i64 - 4..worlds as i64).collect();
     let mut rng = rand_pcg::Pcg64::seed_from_u64(seed + 1);
-    let (mut start, mut ids, mut state) =
-        (steps, Tensor::zeros([b], (Kind::Int64, Device::Cpu)), None);
     let (fit, spread) = match target {
         Target::Value => ("EV", "sd V"),
         Target::Yaw => ("accuracy", "CE"),
@@ -371,75 +397,52 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     };
     report(0, &net, f64::NAN);
     let mut loss_sum = 0.0;
+    // Consecutive mode: the B worlds, the next window's start and the carried state.
+    let mut carried: Option<(Vec<i64>, i64, agent::CoreState)> = None;
     for u in 1..=updates {
-        if shuffle {
+        let (starts, chosen, initial) = if shuffle {
             // B windows at random worlds and times, each from a zero state.
-            let starts: Vec<i64> = (0..b).map(|_| rng.gen_range(0..=steps - t)).collect();
-            let chosen: Vec<i64> = (0..b)
+            let starts = (0..b).map(|_| rng.gen_range(0..=steps - t)).collect();
+            let chosen = (0..b)
                 .map(|_| train[rng.gen_range(0..train.len())])
                 .collect();
-            let time = Tensor::from_slice(&starts).unsqueeze(0)
-                + Tensor::arange(t, (Kind::Int64, Device::Cpu)).unsqueeze(1); // [T, B]
-            let world = Tensor::from_slice(&chosen)
-                .unsqueeze(0)
-                .expand([t, b], false);
-            let flat = (&time * worlds as i64 + &world).view([-1]);
-            let gather = |x: &Tensor| {
-                let size = x.size();
-                let rest: Vec<i64> = size[2..].to_vec();
-                let mut flat_shape = vec![size[0] * size[1]];
-                flat_shape.extend(&rest);
-                let mut out_shape = vec![t, b];
-                out_shape.extend(&rest);
-                x.reshape(flat_shape.as_slice())
-                    .index_select(0, &flat)
-                    .view(out_shape.as_slice())
-            };
-            let dones = gather(&ep.dones);
-            let _ = dones.get(0).fill_(1);
-            let zero = net.initial_state(b, Device::Cpu);
-            let out = net.unroll(
-                &gather(&ep.obs),
-                &gather(&ep.prev_actions),
-                &gather(&ep.rewards_in),
-                &dones,
-                &zero,
-            )?;
-            let truth = match target {
-                Target::Value => gather(&ep.returns),
-                Target::Yaw => gather(&ep.yaw_bins),
-            };
-            loss_sum += step(&mut opt, vs, &out, &truth, u)?;
-            if u % every == 0 {
-                report(u, &net, loss_sum / every as f64);
-                loss_sum = 0.0;
+            (starts, chosen, net.initial_state(b, Device::Cpu))
+        } else {
+            if carried
+                .as_ref()
+                .is_none_or(|(_, start, _)| start + t > steps)
+            {
+                // New episodes: B training worlds from step 0, state reset.
+                let mut pool = train.clone();
+                let chosen = (0..b)
+                    .map(|_| pool.swap_remove(rng.gen_range(0..pool.len())))
+                    .collect();
+                carried = Some((chosen, 0, net.initial_state(b, Device::Cpu)));
             }
-            continue;
-        }
-        if start + t > steps {
-            // New episodes: B training worlds from step 0, state reset.
-            let mut pool = train.clone();
-            let chosen: Vec<i64> = (0..b)
-                .map(|_| pool.swap_remove(rng.gen_range(0..pool.len())))
-                .collect();
-            ids = Tensor::from_slice(&chosen);
-            start = 0;
-            state = Some(net.initial_state(b, Device::Cpu));
-        }
-        let window = |x: &Tensor| x.narrow(0, start, t).index_select(1, &ids);
+            let (chosen, start, state) = carried.as_ref().expect("set above");
+            (
+                vec![*start; b as usize],
+                chosen.clone(),
+                state.shallow_clone(),
+            )
+        };
+        let index = window_index(&starts, &chosen, t, worlds as i64);
+        let window = |x: &Tensor| gather(x, &index, t, b);
         let out = net.unroll(
             &window(&ep.obs),
             &window(&ep.prev_actions),
             &window(&ep.rewards_in),
             &window(&ep.dones),
-            state.as_ref().expect("state"),
+            &initial,
         )?;
         let truth = match target {
             Target::Value => window(&ep.returns),
             Target::Yaw => window(&ep.yaw_bins),
         };
-        state = Some(out.final_state.detach());
-        start += t;
+        if let (false, Some((_, start, state))) = (shuffle, carried.as_mut()) {
+            *start += t;
+            *state = out.final_state.detach();
+        }
         loss_sum += step(&mut opt, vs, &out, &truth, u)?;
         if u % every == 0 {
             report(u, &net, loss_sum / every as f64);
