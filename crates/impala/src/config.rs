@@ -554,8 +554,9 @@ impl ExperimentConfig {
         crate::replay::fresh_per_batch(self.hyper.batch_size, self.hyper.replay_fraction)
     }
 
-    /// Environment frames consumed by one learner update: B × T × action repeat (AGENT_SPEC §5.10);
-    /// with replay, updates that replay consume only their fresh share of it.
+    /// Environment frames consumed by one learner update without replay: B × T × action repeat
+    /// (AGENT_SPEC §5.10). An update that replays consumes only [`Self::fresh_per_batch`] × T ×
+    /// action repeat.
     pub fn frames_per_update(&self) -> u64 {
         (self.hyper.batch_size * self.hyper.unroll_length * self.hyper.action_repeat) as u64
     }
