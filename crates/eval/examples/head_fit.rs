@@ -20,7 +20,10 @@
 //! rate, ε and decay, on the loss summed over the B × T samples: ½·λ_V·Σ(G − V)² or Σ CE) or
 //! `adam:LR` (Adam on the mean). `key=value` are the `train --set` overrides (e.g.
 //! `variant=impala`, `hyper.batch_size=8`, `hyper.unroll_length=20`). Environment: WORLDS (16),
-//! EVERY (50), SEED (1), THREADS (1), POLICY (random), TARGET (value); CENTRE=1 starts the
+//! EVERY (50), SEED (1), THREADS (1), POLICY (random), TARGET (value); STREAMS=N keeps N
+//! episodes in flight as N actors would, each batch the next B of them in turn (default B: the
+//! learner's batch with as many actors as B); SHUFFLE=1 draws B windows at random worlds and
+//! times from a zero state instead; CENTRE=1 starts the
 //! baseline's bias at the training returns' mean; DUMP=FILE.npz writes the recorded `obs`,
 //! `returns` and `yaw_bins` (tools/value_fit_ref.py).
 
@@ -260,6 +263,81 @@ fn gather(x: &Tensor, index: &Tensor, t: i64, b: i64) -> Tensor {
         .view(out.as_slice())
 }
 
+/// N episodes in flight, as N actors keep them: each batch is the next B of them in turn, one
+/// window each with its LSTM state carried; an episode that has no whole window left is
+/// replaced by a new one (a training world not in flight, from step 0, zero state). N = B is
+/// the learner's batch with B actors: the same B episodes, window after window.
+struct Streams {
+    worlds: Vec<Option<i64>>,
+    starts: Vec<i64>,
+    states: Vec<agent::CoreState>,
+    next: usize,
+}
+
+/// A batch's lanes (stream indices; none when shuffled), window starts, worlds and states.
+type Windows = (Vec<usize>, Vec<i64>, Vec<i64>, agent::CoreState);
+
+impl Streams {
+    fn new(n: usize, net: &Network) -> Streams {
+        Streams {
+            worlds: vec![None; n],
+            starts: vec![0; n],
+            states: (0..n).map(|_| net.initial_state(1, Device::Cpu)).collect(),
+            next: 0,
+        }
+    }
+
+    fn len(&self) -> usize {
+        self.worlds.len()
+    }
+
+    /// The next `b` streams (lanes), their window starts and worlds, and their states batched.
+    fn take(
+        &mut self,
+        b: usize,
+        t: i64,
+        steps: i64,
+        train: &[i64],
+        net: &Network,
+        rng: &mut impl Rng,
+    ) -> Result<Windows, agent::AgentError> {
+        let lanes: Vec<usize> = (0..b).map(|i| (self.next + i) % self.len()).collect();
+        self.next = (self.next + b) % self.len();
+        for &i in &lanes {
+            if self.worlds[i].is_none() || self.starts[i] + t > steps {
+                self.worlds[i] = None;
+                let free: Vec<i64> = train
+                    .iter()
+                    .copied()
+                    .filter(|w| !self.worlds.contains(&Some(*w)))
+                    .collect();
+                let pool = if free.is_empty() { train } else { &free[..] };
+                self.worlds[i] = Some(pool[rng.gen_range(0..pool.len())]);
+                self.starts[i] = 0;
+                self.states[i] = net.initial_state(1, Device::Cpu);
+            }
+        }
+        let states: Vec<&agent::CoreState> = lanes.iter().map(|&i| &self.states[i]).collect();
+        Ok((
+            lanes.clone(),
+            lanes.iter().map(|&i| self.starts[i]).collect(),
+            lanes
+                .iter()
+                .map(|&i| self.worlds[i].expect("set above"))
+                .collect(),
+            agent::CoreState::cat(&states)?,
+        ))
+    }
+
+    /// After the update: each lane's stream moves one window on, with the state it ended in.
+    fn advance(&mut self, lanes: &[usize], t: i64, final_state: &agent::CoreState) {
+        for (k, &i) in lanes.iter().enumerate() {
+            self.starts[i] += t;
+            self.states[i] = final_state.narrow(k as i64, 1);
+        }
+    }
+}
+
 enum Opt {
     RmsProp(RmsProp, f64),
     Adam(nn::Optimizer),
@@ -397,34 +475,20 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     };
     report(0, &net, f64::NAN);
     let mut loss_sum = 0.0;
-    // Consecutive mode: the B worlds, the next window's start and the carried state.
-    let mut carried: Option<(Vec<i64>, i64, agent::CoreState)> = None;
+    let mut streams = Streams::new(env_or("STREAMS", b as usize), &net);
+    if !shuffle && streams.len() < b as usize {
+        return Err(format!("STREAMS must be at least batch_size = {b}").into());
+    }
     for u in 1..=updates {
-        let (starts, chosen, initial) = if shuffle {
+        let (lanes, starts, chosen, initial) = if shuffle {
             // B windows at random worlds and times, each from a zero state.
             let starts = (0..b).map(|_| rng.gen_range(0..=steps - t)).collect();
             let chosen = (0..b)
                 .map(|_| train[rng.gen_range(0..train.len())])
                 .collect();
-            (starts, chosen, net.initial_state(b, Device::Cpu))
+            (vec![], starts, chosen, net.initial_state(b, Device::Cpu))
         } else {
-            if carried
-                .as_ref()
-                .is_none_or(|(_, start, _)| start + t > steps)
-            {
-                // New episodes: B training worlds from step 0, state reset.
-                let mut pool = train.clone();
-                let chosen = (0..b)
-                    .map(|_| pool.swap_remove(rng.gen_range(0..pool.len())))
-                    .collect();
-                carried = Some((chosen, 0, net.initial_state(b, Device::Cpu)));
-            }
-            let (chosen, start, state) = carried.as_ref().expect("set above");
-            (
-                vec![*start; b as usize],
-                chosen.clone(),
-                state.shallow_clone(),
-            )
+            streams.take(b as usize, t, steps, &train, &net, &mut rng)?
         };
         let index = window_index(&starts, &chosen, t, worlds as i64);
         let window = |x: &Tensor| gather(x, &index, t, b);
@@ -439,10 +503,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             Target::Value => window(&ep.returns),
             Target::Yaw => window(&ep.yaw_bins),
         };
-        if let (false, Some((_, start, state))) = (shuffle, carried.as_mut()) {
-            *start += t;
-            *state = out.final_state.detach();
-        }
+        streams.advance(&lanes, t, &out.final_state.detach());
         loss_sum += step(&mut opt, vs, &out, &truth, u)?;
         if u % every == 0 {
             report(u, &net, loss_sum / every as f64);
