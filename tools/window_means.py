@@ -3,8 +3,9 @@
     python tools/window_means.py WINDOW RUN_DIR... [--keys k1,k2,...] [--until N]
 """
 import argparse
-import json
 from pathlib import Path
+
+from screen_table import records
 
 DEFAULT = ("frames,losses/yaw,marginal/yaw,losses/map,marginal/map,losses/position,"
            "marginal/position,charts/entropy,charts/live_encoder_units,charts/live_core_units,"
@@ -22,8 +23,8 @@ def main():
     print("| run | updates | " + " | ".join(keys) + " | return (episodes) |")
     print("|---" * (len(keys) + 3) + "|")
     for run in a.runs:
-        lines = [json.loads(l) for l in open(Path(run) / "metrics" / "learner.jsonl")]
-        eps = [json.loads(l) for l in open(Path(run) / "metrics" / "episodes.jsonl")]
+        lines = records(Path(run) / "metrics" / "learner.jsonl", "frames")
+        eps = records(Path(run) / "metrics" / "episodes.jsonl", "frames")
         if a.until is not None:
             lines = lines[: a.until]
         for w0 in range(0, len(lines), a.window):

@@ -318,15 +318,13 @@ impl Streams {
             }
         }
         let states: Vec<&agent::CoreState> = lanes.iter().map(|&i| &self.states[i]).collect();
-        Ok((
-            lanes.clone(),
-            lanes.iter().map(|&i| self.starts[i]).collect(),
-            lanes
-                .iter()
-                .map(|&i| self.worlds[i].expect("set above"))
-                .collect(),
-            agent::CoreState::cat(&states)?,
-        ))
+        let initial = agent::CoreState::cat(&states)?;
+        let starts = lanes.iter().map(|&i| self.starts[i]).collect();
+        let worlds = lanes
+            .iter()
+            .map(|&i| self.worlds[i].expect("set above"))
+            .collect();
+        Ok((lanes, starts, worlds, initial))
     }
 
     /// After the update: each lane's stream moves one window on, with the state it ended in.
