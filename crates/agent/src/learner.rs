@@ -128,6 +128,8 @@ pub struct LossTerms {
     pub total: Tensor,
     /// Mean policy entropy (logging).
     pub mean_entropy: Tensor,
+    /// [`losses::policy_state_information`] of the batch (logging).
+    pub policy_information: Tensor,
     /// Factor each auxiliary mean was multiplied by in `total` ([`crate::AuxScale`]).
     pub aux_scale: f64,
     /// Baseline V(x_s) [T, B].
@@ -173,6 +175,9 @@ pub struct UpdateReport {
     pub learning_rate: f64,
     /// Mean policy entropy over the batch.
     pub mean_entropy: f64,
+    /// How much the policy depends on the state over the batch, nats
+    /// ([`losses::policy_state_information`]).
+    pub policy_information: f64,
     /// Global gradient norm before clipping.
     pub grad_norm: f64,
     /// Mean V-trace target v_s.
@@ -243,6 +248,7 @@ impl UpdateReport {
         }
         m.push(("charts/learning_rate".into(), self.learning_rate));
         m.push(("losses/mean_entropy".into(), self.mean_entropy));
+        m.push(("charts/policy_information".into(), self.policy_information));
         m.push(("losses/grad_norm".into(), self.grad_norm));
         m.push(("losses/mean_vs".into(), self.mean_vs));
         m.push(("losses/explained_variance".into(), self.explained_variance));
@@ -569,7 +575,12 @@ impl Learner {
                 losses::fixed_weighting(&impala, &pairs) // (4-8)
             }
         };
-        let mean_entropy = tch::no_grad(|| losses::mean_entropy(&target_logits));
+        let (mean_entropy, policy_information) = tch::no_grad(|| {
+            (
+                losses::mean_entropy(&target_logits),
+                losses::policy_state_information(&target_logits),
+            )
+        });
         Ok(LossTerms {
             policy,
             baseline,
@@ -578,6 +589,7 @@ impl Learner {
             aux,
             total,
             mean_entropy,
+            policy_information,
             aux_scale: scale,
             values,
             vtrace,
@@ -771,6 +783,7 @@ impl Learner {
             weights,
             learning_rate,
             mean_entropy: val(&terms.mean_entropy),
+            policy_information: val(&terms.policy_information),
             grad_norm,
             mean_vs: val(&terms.vtrace.vs.mean(Kind::Double)),
             explained_variance: explained_variance(&terms.vtrace.vs, &terms.values),

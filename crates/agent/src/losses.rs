@@ -49,6 +49,21 @@ pub fn mean_entropy(logits: &Tensor) -> Tensor {
         .mean(logits.kind())
 }
 
+/// How much the policy depends on the state over a batch (for logging): the mutual
+/// information between the batch's states and the action, `H(π̄) − mean_s H(π_s)` =
+/// `mean_s KL(π_s ‖ π̄)` with π̄ the batch's mean policy. 0 when every state gets the same
+/// action distribution (a policy blind to its input); at most ln A. `logits` [T, B, A].
+pub fn policy_state_information(logits: &Tensor) -> Tensor {
+    let pi = logits
+        .log_softmax(-1, Kind::Double)
+        .exp()
+        .reshape([-1, *logits.size().last().unwrap()]);
+    let mean = pi.mean_dim(0, true, Kind::Double);
+    let entropy =
+        |p: &Tensor| -(p * p.clamp_min(1e-300).log()).sum_dim_intlist(-1, false, Kind::Double);
+    entropy(&mean).mean(Kind::Double) - entropy(&pi).mean(Kind::Double)
+}
+
 /// Position part of (4-1) without λ_p: `1/N Σ_t ‖p_t − p̂_t‖²` (squared residual summed over
 /// x, y, z per sample). `pred`, `target` [T, B, 3], both already divided by 100.
 pub fn position_loss(pred: &Tensor, target: &Tensor) -> Tensor {
@@ -199,5 +214,17 @@ mod tests {
         let want = 2.0 * 0.5f64.ln() * 0.5 + (p1 * p1.ln() + (1.0 - p1) * (1.0 - p1).ln());
         assert!((val(&entropy_loss(&logits, true)) - want).abs() < 1e-12);
         assert!((val(&mean_entropy(&logits)) + want / 2.0).abs() < 1e-12);
+    }
+    #[test]
+    fn policy_state_information_is_zero_for_a_blind_policy_and_ln2_for_two_opposite_ones() {
+        let same = Tensor::from_slice(&[0.3f32, -1.0, 2.0, 0.3, -1.0, 2.0]).view([2, 1, 3]);
+        assert!(val(&policy_state_information(&same)).abs() < 1e-9);
+        // Two states, each certain of a different action: I = ln 2.
+        let opposite = Tensor::from_slice(&[50.0f32, -50.0, -50.0, 50.0]).view([1, 2, 2]);
+        assert!((val(&policy_state_information(&opposite)) - 2f64.ln()).abs() < 1e-9);
+        // Partly state-dependent: strictly between.
+        let some = Tensor::from_slice(&[1.0f32, 0.0, 0.0, 1.0]).view([2, 1, 2]);
+        let i = val(&policy_state_information(&some));
+        assert!(i > 0.01 && i < 2f64.ln(), "{i}");
     }
 }

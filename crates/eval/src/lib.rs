@@ -7,7 +7,8 @@
 //! * [`coverage`]: floor cells visited and seen (the renderer's 90° view, occluded by
 //!   walls), targets per minute — beyond the thesis, which reports only returns.
 //! * [`agents`]: the [`Agent`] trait and the non-learned yardsticks: [`RandomAgent`]
-//!   (uniform over the six actions) and [`FrontierAgent`], a Yamauchi-style frontier
+//!   (uniform over the six actions), [`ReactiveAgent`] (walks to apples in view, else
+//!   wanders; no memory) and [`FrontierAgent`], a Yamauchi-style frontier
 //!   explorer (thesis ch. 1 ref. [1]) that sees through a simulated depth sensor; and the
 //!   learned [`CheckpointAgent`], a trained network restored from a checkpoint.
 //! * [`experiment`]: the named training experiments of chapter 5 (`weights`, `ablation`,
@@ -45,7 +46,9 @@ pub mod protocol;
 mod raster;
 pub mod seeds;
 
-pub use agents::{Agent, CheckpointAgent, FrontierAgent, FrontierConfig, Observation, RandomAgent};
+pub use agents::{
+    Agent, CheckpointAgent, FrontierAgent, FrontierConfig, Observation, RandomAgent, ReactiveAgent,
+};
 pub use error::EvalError;
 pub use protocol::{
     evaluate, evaluate_until, evaluate_with, format_table, play_episode, summarize,

@@ -9,7 +9,8 @@ use std::path::Path;
 use lab::{Action, Apple, TaskConfig, World};
 use report::schema::{EvalEpisode, EvalFile, EvalRun, Target, Waypoint};
 
-use crate::agents::{Agent, Observation};
+use crate::agents::sensor::in_view;
+use crate::agents::{Agent, Observation, APPLE_RANGE};
 use crate::coverage::{targets_per_minute, Coverage};
 use crate::seeds::{agent_seed, world_seed};
 use crate::EvalError;
@@ -146,8 +147,12 @@ pub fn play_episode(
     // The current level's apples as of the last frame: a level's apples are gone from the
     // world one frame after its last pickup, and the episode's from the final frame on.
     let mut apples: Vec<Apple> = world.apples().to_vec();
+    // Per apple of the current level: the nearest distance at which it was in view before
+    // it was found (infinite: never).
+    let mut seen = vec![f32::INFINITY; apples.len()];
     let mut level = 0u32;
     let (mut last_action, mut last_reward) = (None::<Action>, 0.0f32);
+    let mut action_counts = vec![0u32; Action::ALL.len()];
     let summary = 'episode: loop {
         let truth = world.ground_truth();
         trajectory.push(Waypoint(f64::from(truth.x), f64::from(truth.y), level));
@@ -155,6 +160,7 @@ pub fn play_episode(
             coverage.visit(truth.x, truth.y);
             coverage.look(world.grid(), truth.x, truth.y, truth.yaw_deg);
         }
+        mark_seen(&world, &mut seen);
         if !pixels.is_empty() {
             world.render(&mut pixels)?;
         }
@@ -164,6 +170,7 @@ pub fn play_episode(
             last_action,
             last_reward,
         })?;
+        action_counts[action as usize] += 1;
         // `World::step`'s loop, frame by frame, to watch apples and levels change.
         let mut reward = 0.0;
         for _ in 0..task.action_repeat {
@@ -173,13 +180,14 @@ pub fn play_episode(
             if outcome.done {
                 // The world has reset; this frame's pickups are the nearest apples left.
                 mark_nearest(&mut apples, outcome.reward.round() as usize, px, py);
-                flush(&apples, level, &mut targets);
+                flush(&apples, &seen, level, &mut targets);
                 break 'episode outcome.episode.unwrap_or_default();
             }
             let now = world.ground_truth().level;
             if now != level {
-                flush(&apples, level, &mut targets);
+                flush(&apples, &seen, level, &mut targets);
                 level = now;
+                seen = vec![f32::INFINITY; world.apples().len()];
             }
             apples.clear();
             apples.extend_from_slice(world.apples());
@@ -202,6 +210,7 @@ pub fn play_episode(
         maze,
         trajectory,
         targets,
+        action_counts,
     })
 }
 
@@ -220,12 +229,25 @@ fn mark_nearest(apples: &mut [Apple], n: usize, x: f32, y: f32) {
     }
 }
 
-fn flush(apples: &[Apple], level: u32, out: &mut Vec<Target>) {
-    out.extend(apples.iter().map(|a| Target {
+/// Lowers each present apple's nearest in-view distance where it is in view now (the
+/// planners' detector).
+fn mark_seen(world: &World, seen: &mut [f32]) {
+    let (t, grid) = (world.ground_truth(), world.grid());
+    for (a, s) in world.apples().iter().zip(seen.iter_mut()) {
+        if !a.found && in_view(grid, t.x, t.y, t.yaw_deg, a.x, a.y, APPLE_RANGE) {
+            *s = s.min((a.x - t.x).hypot(a.y - t.y));
+        }
+    }
+}
+
+fn flush(apples: &[Apple], seen: &[f32], level: u32, out: &mut Vec<Target>) {
+    out.extend(apples.iter().zip(seen).map(|(a, &d)| Target {
         x: f64::from(a.x),
         y: f64::from(a.y),
         level,
         found: a.found,
+        seen: Some(d.is_finite() || a.found),
+        view_distance: d.is_finite().then_some(f64::from(d)),
     }));
 }
 
@@ -246,7 +268,21 @@ pub struct Summary {
     pub coverage_seen: f64,
     /// Mean over all episodes of targets found per minute.
     pub targets_per_minute: f64,
+    /// Of every level's targets, the share ever in view (`Target::seen`); `None` when the
+    /// file does not record it.
+    pub targets_seen: Option<f64>,
+    /// Of the targets in view at some step, the share found: below 1, an agent passes
+    /// apples it has seen; near 1 with few seen, what it lacks is exploration.
+    pub found_of_seen: Option<f64>,
+    /// Of the targets in view within [`NEAR_VIEW`] at some step, the share found.
+    pub found_of_near: Option<f64>,
+    /// Share of each action over all steps (thesis order); empty when not recorded.
+    pub action_shares: Vec<f64>,
 }
+
+/// "Near" for [`Summary::found_of_near`]: three maze cells, world units (an apple is then
+/// ≈ 8 pixels wide in the 96-pixel view).
+pub const NEAR_VIEW: f64 = 300.0;
 
 /// The [`Summary`] of `file`.
 pub fn summarize(file: &EvalFile) -> Summary {
@@ -276,8 +312,48 @@ pub fn summarize(file: &EvalFile) -> Summary {
         coverage_visited: avg(|e| e.coverage_visited),
         coverage_seen: avg(|e| e.coverage_seen),
         targets_per_minute: avg(|e| e.targets_per_minute),
+        targets_seen: share(&episodes, |_| true, |t| t.seen),
+        found_of_seen: share(&episodes, |t| t.seen == Some(true), |t| Some(t.found)),
+        found_of_near: share(
+            &episodes,
+            |t| t.view_distance.is_some_and(|d| d <= NEAR_VIEW),
+            |t| Some(t.found),
+        ),
+        action_shares: action_shares(&episodes),
         run_means,
     }
+}
+
+fn action_shares(episodes: &[&EvalEpisode]) -> Vec<f64> {
+    let n = Action::ALL.len();
+    let mut counts = vec![0u64; n];
+    for e in episodes.iter().filter(|e| e.action_counts.len() == n) {
+        for (c, &n) in counts.iter_mut().zip(&e.action_counts) {
+            *c += u64::from(n);
+        }
+    }
+    let total: u64 = counts.iter().sum();
+    if total == 0 {
+        return Vec::new();
+    }
+    counts.iter().map(|&c| c as f64 / total as f64).collect()
+}
+
+/// Among the targets `of` picks, the share for which `is` holds; `None` when `is` is not
+/// recorded for any of them.
+fn share(
+    episodes: &[&EvalEpisode],
+    of: impl Fn(&Target) -> bool,
+    is: impl Fn(&Target) -> Option<bool>,
+) -> Option<f64> {
+    let (mut yes, mut all) = (0usize, 0usize);
+    for t in episodes.iter().flat_map(|e| &e.targets).filter(|t| of(t)) {
+        if let Some(v) = is(t) {
+            all += 1;
+            yes += usize::from(v);
+        }
+    }
+    (all > 0).then(|| yes as f64 / all as f64)
 }
 
 /// The text table of an evaluation: one line per run, then the overall numbers.
@@ -330,6 +406,34 @@ pub fn format_table(file: &EvalFile) -> String {
         100.0 * s.coverage_visited,
         s.targets_per_minute
     );
+    if let (Some(seen), Some(found)) = (s.targets_seen, s.found_of_seen) {
+        let near = s
+            .found_of_near
+            .map_or("–".into(), |f| format!("{:.1}%", 100.0 * f));
+        let _ = writeln!(
+            out,
+            "targets in view at some step: {:.1}%, of those found: {:.1}%; \
+             of those in view within {NEAR_VIEW} units: {near}",
+            100.0 * seen,
+            100.0 * found
+        );
+    }
+    if !s.action_shares.is_empty() {
+        let names = [
+            "forward",
+            "backward",
+            "left",
+            "right",
+            "turn left",
+            "turn right",
+        ];
+        let parts: Vec<String> = names
+            .iter()
+            .zip(&s.action_shares)
+            .map(|(n, f)| format!("{n} {:.1}%", 100.0 * f))
+            .collect();
+        let _ = writeln!(out, "actions: {}", parts.join(", "));
+    }
     out
 }
 
@@ -373,6 +477,7 @@ mod tests {
             maze: "***\n*P*\n***\n".into(),
             trajectory: vec![],
             targets: vec![],
+            action_counts: vec![],
         }
     }
 

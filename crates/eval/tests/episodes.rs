@@ -3,8 +3,8 @@
 
 use eval::seeds::{agent_seed, world_seed};
 use eval::{
-    evaluate, play_episode, Agent, EvalConfig, FrontierAgent, FrontierConfig, Observation,
-    RandomAgent,
+    evaluate, play_episode, summarize, Agent, EvalConfig, FrontierAgent, FrontierConfig,
+    Observation, RandomAgent, ReactiveAgent,
 };
 use lab::{Action, TaskConfig, World};
 
@@ -95,9 +95,78 @@ fn episodes_are_recorded_consistently() {
     assert!(ep.trajectory.iter().all(|w| w.2 < ep.levels));
     assert!((0.0..=1.0).contains(&ep.coverage_visited) && ep.coverage_visited > 0.0);
     assert!((0.0..=1.0).contains(&ep.coverage_seen) && ep.coverage_seen > 0.0);
+    // Every step's action is counted; every found target was in view or reached.
+    assert_eq!(ep.action_counts.len(), 6);
+    assert_eq!(ep.action_counts.iter().sum::<u32>(), task.episode_steps());
+    assert!(
+        ep.action_counts.iter().all(|&n| n > 0),
+        "{:?}",
+        ep.action_counts
+    );
+    for t in &ep.targets {
+        assert!(t.seen.is_some());
+        assert!(!t.found || t.seen == Some(true), "{t:?}");
+        if let Some(d) = t.view_distance {
+            assert!(t.seen == Some(true) && (0.0..=800.0).contains(&d), "{t:?}");
+        }
+    }
     // Same seeds, same episode.
     let again = play_episode(&task, 11, 12, &mut agent).unwrap();
     assert_eq!(ep, again);
+}
+
+#[test]
+fn see_and_grab_takes_the_apples_it_sees_and_beats_random() {
+    // The hand-made maze: from the spawn, the first room's apple at (1, 3) is in view after
+    // a turn; the agent keeps no memory, so it must walk to each apple while it sees it.
+    let task = hand_made(60);
+    let mut reactive = ReactiveAgent::new();
+    let mut random = RandomAgent::new();
+    let (mut got, mut baseline) = (0.0, 0.0);
+    for seed in 0..4 {
+        let ep = play_episode(&task, seed, seed, &mut reactive).unwrap();
+        assert_eq!(
+            ep,
+            play_episode(&task, seed, seed, &mut reactive).unwrap(),
+            "seeded"
+        );
+        // What it sees near by, it takes: no apple in view within two cells is left.
+        for t in ep
+            .targets
+            .iter()
+            .filter(|t| t.view_distance.is_some_and(|d| d < 200.0))
+        {
+            assert!(
+                t.found,
+                "seed {seed}: passed an apple it saw close by: {t:?}"
+            );
+        }
+        assert_eq!(
+            ep.action_counts[1..4].iter().sum::<u32>(),
+            0,
+            "forward and turns only"
+        );
+        got += ep.ret;
+        baseline += play_episode(&task, seed, seed, &mut random).unwrap().ret;
+    }
+    assert!(
+        got >= 2.0 * baseline.max(1.0),
+        "see-and-grab {got} against random {baseline}"
+    );
+    let cfg = EvalConfig {
+        task,
+        runs: 2,
+        episodes: 2,
+        seed: 0,
+        greedy: false,
+        agent: "reactive".into(),
+        checkpoint: None,
+    };
+    let s = summarize(&evaluate(&cfg, &mut reactive, |_, _, _| {}).unwrap());
+    let shares = &s.action_shares;
+    assert_eq!(shares.len(), 6);
+    assert!((shares.iter().sum::<f64>() - 1.0).abs() < 1e-9 && shares[0] > 0.3);
+    assert!(s.found_of_seen.unwrap() > 0.5 && s.targets_seen.unwrap() > 0.5);
 }
 
 #[test]
@@ -119,6 +188,25 @@ fn a_spinner_sees_around_and_visits_one_cell() {
     );
     assert!(ep.coverage_seen < 0.5, "{}", ep.coverage_seen);
     assert_eq!(ep.targets_per_minute, 0.0);
+    assert_eq!(
+        ep.action_counts[4],
+        task.episode_steps(),
+        "every step a left turn"
+    );
+    // The first room's apple (cell (1, 3), two cells from the spawn) comes into view; the
+    // apples of the hidden rooms never do.
+    let near = (150.0, 650.0);
+    for t in &ep.targets {
+        let (dx, dy) = (t.x - near.0, t.y - near.1);
+        if dx.hypot(dy) < 1.0 {
+            assert!(
+                t.view_distance.is_some_and(|d| (d - 200.0).abs() < 1.0),
+                "{t:?}"
+            );
+        } else if t.x > 450.0 {
+            assert_eq!(t.seen, Some(false), "{t:?}");
+        }
+    }
 }
 
 #[test]

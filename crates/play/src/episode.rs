@@ -104,6 +104,8 @@ impl HumanGame {
                 y: a.y as f64,
                 level,
                 found: a.found,
+                seen: None,
+                view_distance: None,
             }));
     }
 

@@ -83,6 +83,8 @@ mod tests {
                 y: 250.0,
                 level: 0,
                 found: true,
+                seen: None,
+                view_distance: None,
             }],
             maze: "*****\n*P A*\n*****\n".into(),
         }

@@ -151,6 +151,7 @@ pub(crate) fn panels(records: &[LearnerRecord]) -> Vec<Panel> {
     for (i, (tag, label)) in [
         ("charts/live_core_units", "live core units"),
         ("charts/live_encoder_units", "live encoder units"),
+        ("charts/policy_information", "I(state; action), nats"),
     ]
     .into_iter()
     .enumerate()

@@ -131,6 +131,10 @@ pub struct EvalEpisode {
     pub trajectory: Vec<Waypoint>,
     /// The targets (apples) of every level with whether they were found.
     pub targets: Vec<Target>,
+    /// How often each action was taken, in the thesis's order (forward, backward, strafe
+    /// left, strafe right, turn left, turn right); empty where not recorded.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub action_counts: Vec<u32>,
 }
 
 /// A position `[x, y, level]` in world units: a cell centre is x = 100·col + 50,
@@ -149,6 +153,15 @@ pub struct Target {
     pub level: u32,
     /// Whether the agent reached it.
     pub found: bool,
+    /// Whether it was ever in view before it was found or the level ended (the planner's
+    /// apple detector: field of view, 800 units, no wall in between); `None` where not
+    /// recorded (human play, files written before it existed).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub seen: Option<bool>,
+    /// The nearest distance at which it was in view, world units (a maze cell is 100);
+    /// `None` where never in view or not recorded.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub view_distance: Option<f64>,
 }
 
 /// One line of `DIR/human.jsonl`: one episode of human play. Each one counts as one "run"

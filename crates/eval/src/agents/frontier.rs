@@ -53,7 +53,7 @@ impl Default for FrontierConfig {
     fn default() -> Self {
         FrontierConfig {
             rays: 64,
-            max_range: 800.0,
+            max_range: super::APPLE_RANGE,
             cell: 25.0,
             min_frontier: 3,
             turn_threshold_deg: 12.0,

@@ -1,10 +1,11 @@
 //! The players the evaluation protocol can seat: one small [`Agent`] trait, so the learned
-//! agent and the non-learned yardsticks (uniform random, frontier exploration) are run by
+//! agent and the non-learned yardsticks (uniform random, see-and-grab, frontier exploration) are run by
 //! the same loop on the same mazes.
 
 mod frontier;
 mod learned;
 mod random;
+mod reactive;
 pub mod sensor;
 
 pub use frontier::{
@@ -12,6 +13,11 @@ pub use frontier::{
 };
 pub use learned::{resolve_checkpoint, CheckpointAgent};
 pub use random::RandomAgent;
+pub use reactive::ReactiveAgent;
+
+/// Range of apple detection of the planners and of the evaluation's "in view" record,
+/// world units.
+pub const APPLE_RANGE: f32 = 800.0;
 
 use lab::{Action, World};
 

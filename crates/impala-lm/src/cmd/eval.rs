@@ -7,7 +7,7 @@ use std::path::PathBuf;
 use anyhow::{bail, Context};
 use eval::{
     evaluate_until, format_table, write_eval_file, Agent, CheckpointAgent, EvalConfig,
-    FrontierAgent, FrontierConfig, RandomAgent,
+    FrontierAgent, FrontierConfig, RandomAgent, ReactiveAgent,
 };
 
 /// Who plays.
@@ -17,6 +17,8 @@ pub enum AgentKind {
     Checkpoint,
     /// Uniformly random actions.
     Random,
+    /// See and grab: walks to any apple in view, else wanders; no memory (no learning).
+    Reactive,
     /// Classical frontier exploration with a simulated depth sensor (no learning).
     Frontier,
 }
@@ -48,7 +50,7 @@ pub struct Args {
     /// Device of the network: cpu | cuda.
     #[arg(long, default_value = "cpu")]
     device: String,
-    /// Agent name in the file (default: impala / impala-lm / random / frontier).
+    /// Agent name in the file (default: impala / impala-lm / random / reactive / frontier).
     #[arg(long)]
     label: Option<String>,
     /// Output JSON file; default eval/<task>-<agent>-seed<seed>.json.
@@ -76,7 +78,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
             let Some(path) = &args.checkpoint else {
                 bail!(
                     "--agent checkpoint needs --checkpoint PATH (a checkpoint file or a run \
-                     directory); or use --agent random|frontier"
+                     directory); or use --agent random|reactive|frontier"
                 );
             };
             let agent = CheckpointAgent::load(path, &task, device(&args.device)?, args.greedy)
@@ -93,6 +95,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
             (Box::new(agent), name, Some(file))
         }
         AgentKind::Random => (Box::new(RandomAgent::new()), "random", None),
+        AgentKind::Reactive => (Box::new(ReactiveAgent::new()), "reactive", None),
         AgentKind::Frontier => (
             Box::new(FrontierAgent::new(FrontierConfig::default())),
             "frontier",

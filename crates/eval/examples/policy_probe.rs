@@ -1,0 +1,140 @@
+//! Does a trained policy react to what it sees? On fresh episodes with the checkpoint's
+//! sampled policy, every step is labelled by the ground truth — an apple in view straight
+//! ahead (within 300 units and 15° of the view axis), an apple in view elsewhere, none in
+//! view — and the policy's mean action probabilities are printed per label, with the
+//! mutual information between the agent's state and its action, I = E_t KL(π_t ‖ π̄)
+//! (0: one fixed action distribution whatever it sees; ln 6 = 1.79 at most).
+//!
+//! `cargo run -p eval --release --example policy_probe -- RUN_OR_CKPT [TASK] [WORLDS] [SEED]`
+//! (defaults stage1, 16, 12345).
+
+use std::path::PathBuf;
+
+use eval::agents::sensor::{visible_apples, wrap_deg};
+use eval::agents::APPLE_RANGE;
+use tch::{Device, Kind, Tensor};
+
+const LABELS: [&str; 3] = [
+    "apple ahead (≤ 300, ±15°)",
+    "apple in view, elsewhere",
+    "no apple in view",
+];
+const ACTIONS: [&str; 6] = ["fwd", "back", "left", "right", "turn L", "turn R"];
+
+/// The label of world `world`'s present view (index into `LABELS`).
+fn label(world: &lab::World, seen: &mut Vec<(f32, f32)>) -> usize {
+    let t = world.ground_truth();
+    seen.clear();
+    visible_apples(
+        world.grid(),
+        world.apples(),
+        t.x,
+        t.y,
+        t.yaw_deg,
+        APPLE_RANGE,
+        seen,
+    );
+    let ahead = seen.iter().any(|&(ax, ay)| {
+        let err = wrap_deg((ay - t.y).atan2(ax - t.x).to_degrees() - t.yaw_deg);
+        (ax - t.x).hypot(ay - t.y) <= 300.0 && err.abs() <= 15.0
+    });
+    match (ahead, seen.is_empty()) {
+        (true, _) => 0,
+        (false, false) => 1,
+        (false, true) => 2,
+    }
+}
+
+fn main() -> Result<(), Box<dyn std::error::Error>> {
+    let args: Vec<String> = std::env::args().skip(1).collect();
+    let Some(path) = args.first().map(PathBuf::from) else {
+        return Err("usage: policy_probe RUN_OR_CKPT [TASK] [WORLDS] [SEED]".into());
+    };
+    let task_name = args.get(1).map_or("stage1", String::as_str);
+    let worlds: usize = args.get(2).map_or(Ok(16), |s| s.parse())?;
+    let seed: u64 = args.get(3).map_or(Ok(12345), |s| s.parse())?;
+    tch::set_num_threads(1);
+    let task = lab::TaskConfig::named(task_name)?;
+    let agent = eval::CheckpointAgent::load(&path, &task, Device::Cpu, false)?;
+    let net = agent.network();
+    let acfg = net.config();
+    tch::manual_seed(seed as i64);
+
+    let mut lab = lab::VecLab::new(&task, seed, worlds, 1)?;
+    let mut buf = lab.buffers();
+    lab.observe(&mut buf)?;
+    let (h, w) = (acfg.obs_height, acfg.obs_width);
+    let mut state = net.initial_state(worlds as i64, Device::Cpu);
+    let (mut prev, mut first) = (vec![0i64; worlds], vec![true; worlds]);
+    let mut actions = vec![0i64; worlds];
+    let mut probs: Vec<Tensor> = Vec::new(); // [steps] of [worlds, 6]
+    let mut labels: Vec<usize> = Vec::new(); // step-major, worlds per step
+    let mut seen = Vec::new();
+    let mut core: Vec<Tensor> = Vec::new(); // [steps] of [worlds, hidden]
+    let mut logits: Vec<Tensor> = Vec::new();
+    for _ in 0..task.episode_steps() {
+        labels.extend(lab.worlds().iter().map(|wd| label(wd, &mut seen)));
+        let obs = Tensor::from_slice(&buf.observations).view([worlds as i64, h, w, 3]);
+        let (out, next) = tch::no_grad(|| {
+            net.step(
+                &obs,
+                &Tensor::from_slice(&prev),
+                &Tensor::from_slice(&buf.rewards),
+                &Tensor::from_slice(&first),
+                &state,
+            )
+        })?;
+        state = next;
+        core.push(state.core_h.to_kind(Kind::Double));
+        logits.push(out.policy_logits.to_kind(Kind::Double));
+        probs.push(out.policy_logits.softmax(-1, Kind::Double));
+        out.action.copy_data(&mut actions, worlds);
+        lab.step(&actions, &mut buf)?;
+        prev.copy_from_slice(&actions);
+        first.iter_mut().for_each(|f| *f = false);
+    }
+    let p = Tensor::cat(&probs, 0); // [steps·worlds, 6]
+    let mean = p.mean_dim(0, true, Kind::Double);
+    let kl = (&p * (p.log() - mean.log())).sum_dim_intlist(1, false, Kind::Double);
+    let entropy = -(&p * p.log()).sum_dim_intlist(1, false, Kind::Double);
+    println!(
+        "{} steps: I(state; action) = {:.3} nats, mean entropy {:.3}, entropy of the mean policy {:.3}",
+        labels.len(),
+        f64::try_from(kl.mean(Kind::Double))?,
+        f64::try_from(entropy.mean(Kind::Double))?,
+        f64::try_from(-(&mean * mean.log()).sum(Kind::Double))?
+    );
+    let sd = |x: &[Tensor]| Tensor::cat(x, 0).std_dim(0, true, false);
+    let (core_sd, logit_sd) = (sd(&core), sd(&logits));
+    println!(
+        "core output: {:.2} of {} units vary (sd > 0.01), mean sd {:.4}; policy logits sd per action {:?}",
+        f64::try_from(core_sd.gt(0.01).to_kind(Kind::Double).mean(Kind::Double))?,
+        core_sd.size()[0],
+        f64::try_from(core_sd.mean(Kind::Double))?,
+        Vec::<f64>::try_from(logit_sd)?
+            .iter()
+            .map(|x| (x * 1000.0).round() / 1000.0)
+            .collect::<Vec<_>>()
+    );
+    println!("label | share of steps | {}", ACTIONS.join(" | "));
+    for (k, name) in LABELS.iter().enumerate() {
+        let idx: Vec<i64> = (0..labels.len() as i64)
+            .filter(|&i| labels[i as usize] == k)
+            .collect();
+        if idx.is_empty() {
+            continue;
+        }
+        let m: Vec<f64> = Vec::try_from(p.index_select(0, &Tensor::from_slice(&idx)).mean_dim(
+            0,
+            false,
+            Kind::Double,
+        ))?;
+        let cells: Vec<String> = m.iter().map(|x| format!("{x:.3}")).collect();
+        println!(
+            "{name} | {:.3} | {}",
+            idx.len() as f64 / labels.len() as f64,
+            cells.join(" | ")
+        );
+    }
+    Ok(())
+}
