@@ -246,7 +246,7 @@ fn flush(apples: &[Apple], seen: &[f32], level: u32, out: &mut Vec<Target>) {
         y: f64::from(a.y),
         level,
         found: a.found,
-        seen: Some(d.is_finite() || a.found),
+        seen: Some(d.is_finite()),
         view_distance: d.is_finite().then_some(f64::from(d)),
     }));
 }
@@ -276,6 +276,9 @@ pub struct Summary {
     pub found_of_seen: Option<f64>,
     /// Of the targets in view within [`NEAR_VIEW`] at some step, the share found.
     pub found_of_near: Option<f64>,
+    /// Of the targets found, the share never in view before (walked into backwards or
+    /// sideways).
+    pub found_unseen: Option<f64>,
     /// Share of each action over all steps (thesis order); empty when not recorded.
     pub action_shares: Vec<f64>,
 }
@@ -314,6 +317,7 @@ pub fn summarize(file: &EvalFile) -> Summary {
         targets_per_minute: avg(|e| e.targets_per_minute),
         targets_seen: share(&episodes, |_| true, |t| t.seen),
         found_of_seen: share(&episodes, |t| t.seen == Some(true), |t| Some(t.found)),
+        found_unseen: share(&episodes, |t| t.found, |t| t.seen.map(|s| !s)),
         found_of_near: share(
             &episodes,
             |t| t.view_distance.is_some_and(|d| d <= NEAR_VIEW),
@@ -413,9 +417,10 @@ pub fn format_table(file: &EvalFile) -> String {
         let _ = writeln!(
             out,
             "targets in view at some step: {:.1}%, of those found: {:.1}%; \
-             of those in view within {NEAR_VIEW} units: {near}",
+             of those in view within {NEAR_VIEW} units: {near}; found unseen: {:.1}%",
             100.0 * seen,
-            100.0 * found
+            100.0 * found,
+            100.0 * s.found_unseen.unwrap_or(f64::NAN)
         );
     }
     if !s.action_shares.is_empty() {

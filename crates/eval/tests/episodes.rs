@@ -95,7 +95,7 @@ fn episodes_are_recorded_consistently() {
     assert!(ep.trajectory.iter().all(|w| w.2 < ep.levels));
     assert!((0.0..=1.0).contains(&ep.coverage_visited) && ep.coverage_visited > 0.0);
     assert!((0.0..=1.0).contains(&ep.coverage_seen) && ep.coverage_seen > 0.0);
-    // Every step's action is counted; every found target was in view or reached.
+    // Every step's action is counted; a target was seen iff it has a view distance.
     assert_eq!(ep.action_counts.len(), 6);
     assert_eq!(ep.action_counts.iter().sum::<u32>(), task.episode_steps());
     assert!(
@@ -104,10 +104,9 @@ fn episodes_are_recorded_consistently() {
         ep.action_counts
     );
     for t in &ep.targets {
-        assert!(t.seen.is_some());
-        assert!(!t.found || t.seen == Some(true), "{t:?}");
+        assert_eq!(t.seen, Some(t.view_distance.is_some()), "{t:?}");
         if let Some(d) = t.view_distance {
-            assert!(t.seen == Some(true) && (0.0..=800.0).contains(&d), "{t:?}");
+            assert!((0.0..=800.0).contains(&d), "{t:?}");
         }
     }
     // Same seeds, same episode.
@@ -167,6 +166,8 @@ fn see_and_grab_takes_the_apples_it_sees_and_beats_random() {
     assert_eq!(shares.len(), 6);
     assert!((shares.iter().sum::<f64>() - 1.0).abs() < 1e-9 && shares[0] > 0.3);
     assert!(s.found_of_seen.unwrap() > 0.5 && s.targets_seen.unwrap() > 0.5);
+    // It only walks forward to what it sees: nothing is found unseen.
+    assert_eq!(s.found_unseen, Some(0.0));
 }
 
 #[test]

@@ -153,9 +153,9 @@ pub struct Target {
     pub level: u32,
     /// Whether the agent reached it.
     pub found: bool,
-    /// Whether it was ever in view before it was found or the level ended (the planner's
-    /// apple detector: field of view, 800 units, no wall in between); `None` where not
-    /// recorded (human play, files written before it existed).
+    /// Whether it was ever in view (at the start of an agent step) before it was found or
+    /// the level ended (the planners' apple detector: field of view, 800 units, no wall in
+    /// between); `None` where not recorded (human play, files written before it existed).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub seen: Option<bool>,
     /// The nearest distance at which it was in view, world units (a maze cell is 100);
