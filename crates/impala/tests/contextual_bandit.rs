@@ -54,8 +54,7 @@ fn env_step<'a>(obs: &'a [u8], reward: f32, map: &'a [f32]) -> EnvStep<'a> {
 }
 
 /// π(good action | frame) averaged over the actors, for all-white and all-black frames.
-fn accuracy(learner: &Learner, white: bool) -> f64 {
-    let cfg = config();
+fn accuracy(learner: &Learner, cfg: &AgentConfig, white: bool) -> f64 {
     let n = ACTORS as i64;
     let obs = Tensor::full(
         [n, cfg.obs_height, cfg.obs_width, 3],
@@ -80,11 +79,12 @@ fn accuracy(learner: &Learner, white: bool) -> f64 {
         .double_value(&[])
 }
 
-#[test]
-fn a_policy_that_must_read_its_frame_learns_to_through_the_whole_pipeline() {
+/// Trains a fresh learner with `cfg` for `updates` updates; returns (π(good | white),
+/// π(good | black)) before and after, and the reward rate of the last 20 updates.
+fn train(cfg: &AgentConfig, updates: usize) -> ((f64, f64), (f64, f64), f64) {
     tch::set_num_threads(1);
     tch::manual_seed(5);
-    let cfg = config();
+    let cfg = cfg.clone();
     let spec = step_spec(&cfg);
     let mut learner = Learner::new(&cfg, Device::Cpu).unwrap();
     let mut builder = BatchBuilder::new(&cfg);
@@ -106,9 +106,11 @@ fn a_policy_that_must_read_its_frame_learns_to_through_the_whole_pipeline() {
     let mut actions = vec![0i64; ACTORS];
     let mut logits = vec![0f32; ACTORS * spec.num_actions];
     let mut rows = vec![0f32; ACTORS * spec.state_len];
-    let before = (accuracy(&learner, true), accuracy(&learner, false));
+    let before = (
+        accuracy(&learner, &cfg, true),
+        accuracy(&learner, &cfg, false),
+    );
     let (mut late_reward, mut late_steps) = (0.0f64, 0usize);
-    let updates = 300;
     for update in 0..updates {
         let mut batch: Vec<Trajectory> = Vec::new();
         while batch.len() < ACTORS {
@@ -163,13 +165,21 @@ fn a_policy_that_must_read_its_frame_learns_to_through_the_whole_pipeline() {
             .update(&builder.build(&batch, Device::Cpu), cfg.learning_rate)
             .unwrap();
     }
-    let after = (accuracy(&learner, true), accuracy(&learner, false));
+    let after = (
+        accuracy(&learner, &cfg, true),
+        accuracy(&learner, &cfg, false),
+    );
+    (before, after, late_reward / late_steps as f64)
+}
+
+#[test]
+fn a_policy_that_must_read_its_frame_learns_to_through_the_whole_pipeline() {
+    let (before, after, rate) = train(&config(), 300);
     // A blind policy cannot have both above one half. Measured: (0.16, 0.16) → both > 0.7 at
     // 300 updates; with the reward computed from the next frame instead of the one shown (a
     // one-step misalignment) it stays blind: (0.03, 0.61), reward rate 0.50.
     assert!(
         after.0 > 0.7 && after.1 > 0.7,
-        "π(good | white), π(good | black): {before:?} → {after:?}; reward rate of the last 20 updates {}",
-        late_reward / late_steps as f64
+        "π(good | white), π(good | black): {before:?} → {after:?}; reward rate of the last 20 updates {rate}"
     );
 }
