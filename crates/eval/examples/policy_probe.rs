@@ -69,6 +69,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let mut actions = vec![0i64; worlds];
     let mut probs: Vec<Tensor> = Vec::new(); // [steps] of [worlds, 6]
     let mut labels: Vec<usize> = Vec::new(); // step-major, worlds per step
+    let (mut taken, mut rewards): (Vec<i64>, Vec<f64>) = (Vec::new(), Vec::new()); // step-major
     let mut seen = Vec::new();
     let mut core: Vec<Tensor> = Vec::new(); // [steps] of [worlds, hidden]
     let mut logits: Vec<Tensor> = Vec::new();
@@ -90,6 +91,8 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         probs.push(out.policy_logits.softmax(-1, Kind::Double));
         out.action.copy_data(&mut actions, worlds);
         lab.step(&actions, &mut buf)?;
+        taken.extend_from_slice(&actions);
+        rewards.extend(buf.rewards.iter().map(|&r| f64::from(r).clamp(-1.0, 1.0)));
         prev.copy_from_slice(&actions);
         first.iter_mut().for_each(|f| *f = false);
     }
@@ -136,5 +139,51 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             cells.join(" | ")
         );
     }
+    action_returns(
+        &labels,
+        &taken,
+        &rewards,
+        worlds,
+        agent.config().hyper.discount,
+    );
     Ok(())
+}
+
+/// Mean discounted return G_t (Monte Carlo, cut at the episode end) after each action, per
+/// label: whether the action taken mattered, as the policy gradient would see it with a
+/// perfect critic.
+fn action_returns(labels: &[usize], taken: &[i64], rewards: &[f64], worlds: usize, gamma: f64) {
+    let steps = labels.len() / worlds;
+    let mut g = vec![0f64; labels.len()];
+    for j in 0..worlds {
+        let mut acc = 0.0;
+        for t in (0..steps).rev() {
+            acc = rewards[t * worlds + j] + gamma * acc;
+            g[t * worlds + j] = acc;
+        }
+    }
+    println!(
+        "mean G_t after the action (samples) | {}",
+        ACTIONS.join(" | ")
+    );
+    for (k, name) in LABELS.iter().enumerate() {
+        let cells: Vec<String> = (0..ACTIONS.len() as i64)
+            .map(|a| {
+                let v: Vec<f64> = (0..labels.len())
+                    .filter(|&i| labels[i] == k && taken[i] == a)
+                    .map(|i| g[i])
+                    .collect();
+                if v.is_empty() {
+                    "–".into()
+                } else {
+                    format!(
+                        "{:.3} ({})",
+                        v.iter().sum::<f64>() / v.len() as f64,
+                        v.len()
+                    )
+                }
+            })
+            .collect();
+        println!("{name} | {}", cells.join(" | "));
+    }
 }
