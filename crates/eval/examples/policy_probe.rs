@@ -8,11 +8,11 @@
 //! `cargo run -p eval --release --example policy_probe -- RUN_OR_CKPT [TASK] [WORLDS] [SEED]`
 //! (defaults stage1, 16, 12345).
 
-use std::path::PathBuf;
-
 use eval::agents::sensor::{visible_apples, wrap_deg};
 use eval::agents::APPLE_RANGE;
 use tch::{Device, Kind, Tensor};
+
+mod common;
 
 const LABELS: [&str; 3] = [
     "apple ahead (≤ 300, ±15°)",
@@ -46,19 +46,14 @@ fn label(world: &lab::World, seen: &mut Vec<(f32, f32)>) -> usize {
 }
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {
-    let args: Vec<String> = std::env::args().skip(1).collect();
-    let Some(path) = args.first().map(PathBuf::from) else {
-        return Err("usage: policy_probe RUN_OR_CKPT [TASK] [WORLDS] [SEED]".into());
-    };
-    let task_name = args.get(1).map_or("stage1", String::as_str);
-    let worlds: usize = args.get(2).map_or(Ok(16), |s| s.parse())?;
-    let seed: u64 = args.get(3).map_or(Ok(12345), |s| s.parse())?;
-    tch::set_num_threads(1);
-    let task = lab::TaskConfig::named(task_name)?;
-    let agent = eval::CheckpointAgent::load(&path, &task, Device::Cpu, false)?;
+    let common::Probe {
+        task,
+        worlds,
+        seed,
+        agent,
+    } = common::probe("policy_probe")?;
     let net = agent.network();
     let acfg = net.config();
-    tch::manual_seed(seed as i64);
 
     let mut lab = lab::VecLab::new(&task, seed, worlds, 1)?;
     let mut buf = lab.buffers();

@@ -17,21 +17,17 @@ use std::path::PathBuf;
 
 use tch::{Device, Kind, Tensor};
 
-fn main() -> Result<(), Box<dyn std::error::Error>> {
-    let args: Vec<String> = std::env::args().skip(1).collect();
-    let Some(path) = args.first().map(PathBuf::from) else {
-        return Err("usage: value_probe RUN_OR_CKPT [TASK] [WORLDS] [SEED]".into());
-    };
-    let task_name = args.get(1).map_or("stage1", String::as_str);
-    let worlds: usize = args.get(2).map_or(Ok(16), |s| s.parse())?;
-    let seed: u64 = args.get(3).map_or(Ok(12345), |s| s.parse())?;
-    tch::set_num_threads(1);
+mod common;
 
-    let task = lab::TaskConfig::named(task_name)?;
-    let agent = eval::CheckpointAgent::load(&path, &task, Device::Cpu, false)?;
+fn main() -> Result<(), Box<dyn std::error::Error>> {
+    let common::Probe {
+        task,
+        worlds,
+        seed,
+        agent,
+    } = common::probe("value_probe")?;
     let (net, discount) = (agent.network(), agent.config().hyper.discount);
     let acfg = net.config();
-    tch::manual_seed(seed as i64);
 
     let mut lab = lab::VecLab::new(&task, seed, worlds, 1)?;
     let mut buf = lab.buffers();
