@@ -9,6 +9,8 @@
 use agent::{AgentConfig, AuxSet, Learner, Weighting};
 use impala::batch::{state_to_rows, step_spec, tiny_sizes, BatchBuilder};
 use impala::trajectory::{EnvStep, Trajectory, TrajectoryAssembler};
+use std::sync::Mutex;
+
 use rand::{Rng, SeedableRng};
 use tch::{Device, Kind, Tensor};
 
@@ -82,6 +84,9 @@ fn accuracy(learner: &Learner, cfg: &AgentConfig, white: bool) -> f64 {
 /// Trains a fresh learner with `cfg` for `updates` updates; returns (π(good | white),
 /// π(good | black)) before and after, and the reward rate of the last 20 updates.
 fn train(cfg: &AgentConfig, updates: usize) -> ((f64, f64), (f64, f64), f64) {
+    // torch's generator is global: one training at a time, so each is reproducible.
+    static TORCH: Mutex<()> = Mutex::new(());
+    let _one = TORCH.lock().unwrap_or_else(|e| e.into_inner());
     tch::set_num_threads(1);
     tch::manual_seed(5);
     let cfg = cfg.clone();
@@ -181,5 +186,31 @@ fn a_policy_that_must_read_its_frame_learns_to_through_the_whole_pipeline() {
     assert!(
         after.0 > 0.7 && after.1 > 0.7,
         "π(good | white), π(good | black): {before:?} → {after:?}; reward rate of the last 20 updates {rate}"
+    );
+}
+
+#[test]
+fn at_gamma_099_the_value_loss_through_the_shared_torso_keeps_the_policy_blind() {
+    // γ = 0.99: the value must climb to ≈ 50, and its gradient through the shared encoder and
+    // core — not the advantage's size, not the head's learning rate — is what keeps the policy
+    // from reading the frame (measured, 300 updates: λ_V = 0.5 reward rate 0.48; λ_V = 0 or
+    // 0.05 learns; λ_V = 0.5 with the value head's learning rate ×0.1 stays blind).
+    let thesis = AgentConfig {
+        discount: 0.99,
+        ..config()
+    };
+    let (_, blind, rate) = train(&thesis, 300);
+    assert!(
+        blind.0 < 0.7 || blind.1 < 0.7,
+        "λ_V = 0.5: {blind:?}, rate {rate}"
+    );
+    let light = AgentConfig {
+        baseline_cost: 0.05,
+        ..thesis
+    };
+    let (before, after, rate) = train(&light, 300);
+    assert!(
+        after.0 > 0.7 && after.1 > 0.7,
+        "λ_V = 0.05: {before:?} → {after:?}; reward rate {rate}"
     );
 }
