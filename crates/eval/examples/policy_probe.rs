@@ -104,11 +104,14 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     );
     let sd = |x: &[Tensor]| Tensor::cat(x, 0).std_dim(0, true, false);
     let (core_sd, logit_sd) = (sd(&core), sd(&logits));
+    let core_mean = Tensor::cat(&core, 0).mean_dim(0, false, Kind::Double);
     println!(
-        "core output: {:.2} of {} units vary (sd > 0.01), mean sd {:.4}; policy logits sd per action {:?}",
+        "core output: {:.2} of {} units vary (sd > 0.01), mean sd {:.4}, mean |unit mean| {:.4}; \
+         policy logits sd per action {:?}",
         f64::try_from(core_sd.gt(0.01).to_kind(Kind::Double).mean(Kind::Double))?,
         core_sd.size()[0],
         f64::try_from(core_sd.mean(Kind::Double))?,
+        f64::try_from(core_mean.abs().mean(Kind::Double))?,
         Vec::<f64>::try_from(logit_sd)?
             .iter()
             .map(|x| (x * 1000.0).round() / 1000.0)
