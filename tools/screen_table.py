@@ -5,8 +5,8 @@
 Per run, from its metrics/learner.jsonl and metrics/episodes.jsonl up to `--cut` frames:
 the updates and frames reached, the mean return of the episodes ending in each `--bin`-frame
 bin, the mean of the last 100 episodes, and the means over the last quarter of the updates
-of the entropy, the in-training explained variance (median) and each auxiliary loss beside
-its marginal. Records that a resumed run logged again (frames going back) replace the older
+of the entropy, I(state; action) (`charts/policy_information`, runs from session 10 on), the
+in-training explained variance (median) and each auxiliary loss beside its marginal. Records that a resumed run logged again (frames going back) replace the older
 ones, so a run stopped and resumed is read as one.
 """
 import argparse
@@ -55,6 +55,7 @@ def row(run, cut, width):
         " / ".join(bins),
         f"{statistics.mean(last):.2f}" if last else "–",
         f"{mean('charts/entropy'):.3f}" if mean("charts/entropy") is not None else "–",
+        f"{mean('charts/policy_information'):.3f}" if mean("charts/policy_information") is not None else "–",
         f"{statistics.median(ev):.3f}" if ev else "–",
         pair("yaw"),
         pair("map"),
@@ -71,8 +72,9 @@ def main():
     a = ap.parse_args()
     bins = " / ".join(f"{lo / 1e6:g}–{(lo + a.bin) / 1e6:g}" for lo in range(0, int(a.cut), int(a.bin)))
     print(f"| run | frames | updates | return {bins} M | last 100 | entropy (last 25 %) "
-          "| EV median (last 25 %) | yaw (marginal) | map (marginal) | position (marginal) |")
-    print("|---" * 10 + "|")
+          "| I(state; action) (last 25 %) | EV median (last 25 %) | yaw (marginal) | map (marginal) "
+          "| position (marginal) |")
+    print("|---" * 11 + "|")
     for run in a.runs:
         line = row(run, a.cut, a.bin)
         print(line if line else f"| {Path(run).name} | no updates logged |")
