@@ -92,15 +92,12 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         first.iter_mut().for_each(|f| *f = false);
     }
     let p = Tensor::cat(&probs, 0); // [steps·worlds, 6]
-    let mean = p.mean_dim(0, true, Kind::Double);
-    let kl = (&p * (p.log() - mean.log())).sum_dim_intlist(1, false, Kind::Double);
-    let entropy = -(&p * p.log()).sum_dim_intlist(1, false, Kind::Double);
+    let all_logits = Tensor::cat(&logits, 0).unsqueeze(0); // [1, steps·worlds, 6]
     println!(
-        "{} steps: I(state; action) = {:.3} nats, mean entropy {:.3}, entropy of the mean policy {:.3}",
+        "{} steps: I(state; action) = {:.3} nats, mean entropy {:.3}",
         labels.len(),
-        f64::try_from(kl.mean(Kind::Double))?,
-        f64::try_from(entropy.mean(Kind::Double))?,
-        f64::try_from(-(&mean * mean.log()).sum(Kind::Double))?
+        f64::try_from(agent::losses::policy_state_information(&all_logits))?,
+        f64::try_from(agent::losses::mean_entropy(&all_logits))?,
     );
     let sd = |x: &[Tensor]| Tensor::cat(x, 0).std_dim(0, true, false);
     let (core_sd, logit_sd) = (sd(&core), sd(&logits));
