@@ -6,7 +6,7 @@
 use std::fmt::Write as _;
 use std::path::Path;
 
-use lab::{Action, Apple, TaskConfig, World};
+use lab::{Action, Apple, GroundTruth, TaskConfig, World};
 use report::schema::{EvalEpisode, EvalFile, EvalRun, Target, Waypoint};
 
 use crate::agents::sensor::in_view;
@@ -160,7 +160,7 @@ pub fn play_episode(
             coverage.visit(truth.x, truth.y);
             coverage.look(world.grid(), truth.x, truth.y, truth.yaw_deg);
         }
-        mark_seen(&world, &mut seen);
+        mark_seen(&world, &truth, &mut seen);
         if !pixels.is_empty() {
             world.render(&mut pixels)?;
         }
@@ -231,8 +231,8 @@ fn mark_nearest(apples: &mut [Apple], n: usize, x: f32, y: f32) {
 
 /// Lowers each present apple's nearest in-view distance where it is in view now (the
 /// planners' detector).
-fn mark_seen(world: &World, seen: &mut [f32]) {
-    let (t, grid) = (world.ground_truth(), world.grid());
+fn mark_seen(world: &World, t: &GroundTruth, seen: &mut [f32]) {
+    let grid = world.grid();
     for (a, s) in world.apples().iter().zip(seen.iter_mut()) {
         if !a.found && in_view(grid, t.x, t.y, t.yaw_deg, a.x, a.y, APPLE_RANGE) {
             *s = s.min((a.x - t.x).hypot(a.y - t.y));
