@@ -198,6 +198,9 @@ pub struct AgentConfig {
     /// keeps L_IMPALA at weight 1 and learns only the β_i. Without auxiliary tasks there is no α
     /// in either case: plain IMPALA optimises eq. (4-5).
     pub learn_alpha: bool,
+    /// Reward prediction weighs its two classes equally
+    /// ([`crate::losses::balanced_reward_loss`]); default false (the plain mean of (4-4)).
+    pub reward_balance: bool,
     /// Learning rate of α and β_i as a multiple of the network's (annealed together); default 1.
     pub loss_weights_lr_scale: f64,
     /// Learning rate of the value head (`heads.baseline.*`) as a multiple of the network's;
@@ -263,6 +266,7 @@ impl Default for AgentConfig {
             weighting: Weighting::Learned,
             aux_scale: AuxScale::Mean,
             learn_alpha: true,
+            reward_balance: false,
             loss_weights_lr_scale: 1.0,
             baseline_lr_scale: 1.0,
             num_actions: 6,

@@ -546,7 +546,12 @@ impl Learner {
                 AuxTerm::Reward => {
                     let logits = out.reward_logits.as_ref().ok_or_else(missing_head)?;
                     // output at step i predicts the reward of transition i → i+1 (4-4)
-                    losses::reward_loss(&head(logits), &f(&tail(&batch.rewards)))
+                    let next = f(&tail(&batch.rewards));
+                    if cfg.reward_balance {
+                        losses::balanced_reward_loss(&head(logits), &next)
+                    } else {
+                        losses::reward_loss(&head(logits), &next)
+                    }
                 }
             };
             aux.push((term, l));

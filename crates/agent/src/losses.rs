@@ -110,6 +110,24 @@ pub fn reward_loss(logits: &Tensor, next_rewards: &Tensor) -> Tensor {
     -action_log_probs(logits, &classes).mean(logits.kind())
 }
 
+/// (4-4) with both classes at equal weight: `½ (CE over the positive samples / their count +
+/// CE over the zero samples / their count)`, the expectation of UNREAL's sampling of rewarding
+/// and non-rewarding steps half and half (Jaderberg et al. 2017, §3.2). A batch without
+/// positives gives the plain mean. Shapes as [`reward_loss`].
+pub fn balanced_reward_loss(logits: &Tensor, next_rewards: &Tensor) -> Tensor {
+    let positive = next_rewards.gt(0.0); // [T, B]
+    let ce = -action_log_probs(logits, &positive.to_kind(Kind::Int64)); // [T, B]
+    let kind = logits.kind();
+    let pos = positive.to_kind(kind);
+    let neg = positive.logical_not().to_kind(kind);
+    let (n_pos, n_neg) = (pos.sum(kind), neg.sum(kind));
+    let mean_pos = (&ce * &pos).sum(kind) / n_pos.clamp_min(1.0);
+    let mean_neg = (&ce * &neg).sum(kind) / n_neg.clamp_min(1.0);
+    let both = n_pos.gt(0.0).logical_and(&n_neg.gt(0.0));
+    // Both classes present: ½ each; one missing: the plain mean.
+    ((&mean_pos + &mean_neg) * 0.5).where_self(&both, &ce.mean(kind))
+}
+
 /// Fixed weighting (4-7)/(4-8): `L_base + Σ_i λ_i L_i`. `aux`: pairs (λ_i, L_i).
 pub fn fixed_weighting(base: &Tensor, aux: &[(f64, &Tensor)]) -> Tensor {
     aux.iter()
@@ -180,6 +198,26 @@ mod tests {
         let bins = Tensor::from_slice(&[1i64, 0]).view([1, 2]);
         let want = ((lse(0.0, 1.0) - 1.0) + (lse(2.0, 0.0) - 2.0)) / 2.0;
         assert!((val(&yaw_loss(&logits, &bins)) - want).abs() < 1e-12);
+    }
+
+    #[test]
+    fn balanced_reward_loss_weighs_each_class_by_its_own_count() {
+        // 4 samples (T=2, B=2), one positive: ½ CE(positive) + ½ mean CE(the three zeros).
+        let logits = t(&[0.0, 1.0, 2.0, 0.0, 0.5, 0.5, 1.0, -1.0], &[2, 2, 2]);
+        let next_r = t(&[0.0, 1.0, 0.0, 0.0], &[2, 2]);
+        let lse = |a: f64, b: f64| (a.exp() + b.exp()).ln();
+        let ce = [
+            lse(0.0, 1.0) - 0.0,
+            lse(2.0, 0.0) - 0.0, // the positive
+            lse(0.5, 0.5) - 0.5,
+            lse(1.0, -1.0) - 1.0,
+        ];
+        let want = 0.5 * ce[1] + 0.5 * (ce[0] + ce[2] + ce[3]) / 3.0;
+        assert!((val(&balanced_reward_loss(&logits, &next_r)) - want).abs() < 1e-12);
+        // No positive in the batch: the plain mean, as reward_loss.
+        let zeros = t(&[0.0; 4], &[2, 2]);
+        let plain = val(&reward_loss(&logits, &zeros));
+        assert!((val(&balanced_reward_loss(&logits, &zeros)) - plain).abs() < 1e-12);
     }
 
     #[test]

@@ -1,6 +1,7 @@
 //! Can the agent's network learn its heads at all? A supervised check with everything else held
 //! still: WORLDS whole Stage 1 episodes are recorded once (uniform random actions, or the
-//! frontier planner with ε-random actions: `POLICY=frontier:EPS`), then the network (the
+//! frontier planner or the see-and-grab agent with ε-random actions: `POLICY=frontier:EPS`,
+//! `reactive:EPS`), then the network (the
 //! experiment's, freshly initialised) is trained on one target of the first WORLDS − 4 worlds, in
 //! B × T windows with the LSTM states carried from window to window as in the learner:
 //! - `TARGET=value` (default): the baseline V(x_t) regresses the Monte Carlo return
@@ -8,6 +9,11 @@
 //!   variance 1 − Var(G − V)/Var(G).
 //! - `TARGET=yaw`: the yaw head (IMPALA-LM with pose) classifies the heading's 30° bin; printed:
 //!   the cross-entropy and the accuracy.
+//! - `TARGET=action`: behaviour cloning — the policy head classifies the recording policy's own
+//!   choice (`POLICY=reactive:EPS`: the see-and-grab agent, whose choice depends on the apples
+//!   in view); printed: the accuracy on steps with an apple in view and on the others. With
+//!   PLAY=N the cloned policy then plays N fresh episodes (sampling), and its return is
+//!   printed: can this network, from these pixels, act on the apples it sees?
 //!
 //! Every EVERY updates it scores 2 training worlds and the 4 held-out worlds, whole episodes,
 //! and prints the fractions of core LSTM and encoder units that vary over the held-out samples.
@@ -28,6 +34,7 @@
 //! `returns` and `yaw_bins` (tools/value_fit_ref.py).
 
 use agent::{live_fraction, losses, Network, RmsProp};
+use eval::agents::sensor::{apple_view, AppleView};
 use rand::{Rng, SeedableRng};
 use tch::{nn, nn::OptimizerConfig, Device, Kind, Tensor};
 
@@ -39,6 +46,8 @@ struct Episodes {
     dones: Tensor,        // bool [S, W], true at step 0
     returns: Tensor,      // f32 [S, W], G_t
     yaw_bins: Tensor,     // i64 [S, W], the heading's bin at the observation
+    expert: Tensor,       // i64 [S, W], the recording policy's own choice (random: the action)
+    in_view: Tensor,      // bool [S, W], an apple in view
 }
 
 fn env_or<T: std::str::FromStr>(name: &str, default: T) -> T {
@@ -49,8 +58,9 @@ fn env_or<T: std::str::FromStr>(name: &str, default: T) -> T {
 }
 
 /// Plays one whole episode in each of `worlds` worlds (seeds `seed`, `seed + 1`, …): uniform
-/// random actions, or the frontier planner with a random action instead of its own with
-/// probability `epsilon` (`frontier:EPS`), whose returns depend on what it sees.
+/// random actions, or the frontier planner (`frontier:EPS`) or the see-and-grab agent
+/// (`reactive:EPS`) with a random action instead of its own with probability `epsilon`: their
+/// returns, and their choices, depend on what they see.
 fn record(
     task: &lab::TaskConfig,
     worlds: usize,
@@ -58,10 +68,13 @@ fn record(
     discount: f64,
     policy: &str,
 ) -> Episodes {
-    let epsilon = match policy.split_once(':') {
-        None if policy == "random" => None,
-        Some(("frontier", eps)) => Some(eps.parse::<f64>().expect("frontier:EPS")),
-        _ => panic!("POLICY must be random or frontier:EPS, not {policy}"),
+    let (epsilon, reactive) = match policy.split_once(':') {
+        None if policy == "random" => (None, false),
+        Some((name @ ("frontier" | "reactive"), eps)) => (
+            Some(eps.parse::<f64>().expect("POLICY=NAME:EPS")),
+            name == "reactive",
+        ),
+        _ => panic!("POLICY must be random, frontier:EPS or reactive:EPS, not {policy}"),
     };
     let steps = task.episode_steps() as usize;
     let (h, wd) = (task.observation.height, task.observation.width);
@@ -74,10 +87,19 @@ fn record(
         vec![0f32; steps * worlds],
         vec![0i64; steps * worlds],
     );
+    let (mut expert, mut in_view, mut seen) = (
+        vec![0i64; steps * worlds],
+        vec![false; steps * worlds],
+        vec![],
+    );
     for j in 0..worlds {
         let mut world = lab::World::new(task, seed + j as u64).expect("world");
-        let mut planner = eval::FrontierAgent::new(eval::FrontierConfig::default());
-        eval::Agent::begin_episode(&mut planner, &world, seed).expect("planner");
+        let mut planner: Box<dyn eval::Agent> = if reactive {
+            Box::new(eval::ReactiveAgent::new())
+        } else {
+            Box::new(eval::FrontierAgent::new(eval::FrontierConfig::default()))
+        };
+        planner.begin_episode(&world, seed).expect("planner");
         let (mut last, mut last_r) = (None, 0.0f32);
         for t in 0..steps {
             let k = t * worlds + j;
@@ -85,30 +107,26 @@ fn record(
                 .render(&mut obs[k * frame..(k + 1) * frame])
                 .expect("render");
             yaw[k] = i64::from(world.ground_truth().yaw_bin);
+            in_view[k] = apple_view(&world, &mut seen) != AppleView::None;
             prev[k] = last.map_or(0, |a: lab::Action| a.index() as i64);
             rin[k] = last_r;
             let random =
                 lab::Action::from_index(rng.gen_range(0..lab::NUM_ACTIONS as i64)).expect("action");
-            let action = match epsilon {
+            let (action, own) = match epsilon {
                 Some(eps) => {
-                    let own = eval::Agent::act(
-                        &mut planner,
-                        &eval::Observation {
+                    let own = planner
+                        .act(&eval::Observation {
                             world: &world,
                             pixels: &[],
                             last_action: last,
                             last_reward: last_r,
-                        },
-                    )
-                    .expect("planner");
-                    if rng.gen_bool(eps) {
-                        random
-                    } else {
-                        own
-                    }
+                        })
+                        .expect("planner");
+                    (if rng.gen_bool(eps) { random } else { own }, own)
                 }
-                None => random,
+                None => (random, random),
             };
+            expert[k] = own.index() as i64;
             let outcome = world.step(action);
             rout[k] = outcome.reward.clamp(-1.0, 1.0);
             (last, last_r) = (Some(action), outcome.reward);
@@ -132,6 +150,8 @@ fn record(
         dones: Tensor::from_slice(&dones).view([s, w]),
         returns: Tensor::from_slice(&returns).view([s, w]),
         yaw_bins: Tensor::from_slice(&yaw).view([s, w]),
+        expert: Tensor::from_slice(&expert).view([s, w]),
+        in_view: Tensor::from_slice(&in_view).view([s, w]),
     }
 }
 
@@ -171,6 +191,7 @@ fn outputs(net: &Network, ep: &Episodes, ids: &[i64], target: Target) -> (Tensor
         chunks.push(match target {
             Target::Value => out.baseline.to_kind(Kind::Float),
             Target::Yaw => out.yaw_logits.expect("yaw head").to_kind(Kind::Float),
+            Target::Action => out.policy_logits.to_kind(Kind::Float),
         });
         core.push(out.core_output);
         enc.push(out.encoded);
@@ -200,6 +221,15 @@ fn score(net: &Network, ep: &Episodes, ids: &[i64], target: Target) -> Scores {
                 scalar(losses::yaw_loss(&out, &bins)),
             )
         }
+        Target::Action => {
+            // Accuracy (argmax against the expert's choice) with an apple in view / without.
+            let expert = ep.expert.index_select(1, &idx);
+            let hits = out.argmax(-1, false).eq_tensor(&expert);
+            let in_view = ep.in_view.index_select(1, &idx);
+            let mean_where =
+                |m: &Tensor| scalar(hits.masked_select(m).to_kind(Kind::Float).mean(Kind::Float));
+            (mean_where(&in_view), mean_where(&in_view.logical_not()))
+        }
     };
     Scores {
         fit,
@@ -214,6 +244,7 @@ fn score(net: &Network, ep: &Episodes, ids: &[i64], target: Target) -> Scores {
 enum Target {
     Value,
     Yaw,
+    Action,
 }
 
 /// The loss of one window: summed over its B × T samples for RMSProp (as the learner's RL
@@ -227,8 +258,12 @@ fn window_loss(
 ) -> Tensor {
     match target {
         Target::Value => losses::baseline_loss(truth, &out.baseline, sum) * cost,
-        Target::Yaw => {
-            let logits = out.yaw_logits.as_ref().expect("yaw head");
+        Target::Yaw | Target::Action => {
+            let logits = match target {
+                Target::Yaw => out.yaw_logits.as_ref().expect("yaw head"),
+                _ => &out.policy_logits,
+            };
+            // The yaw loss is the mean cross-entropy of one-hot classes, as cloning needs.
             let n = if sum { truth.numel() as f64 } else { 1.0 };
             losses::yaw_loss(logits, truth) * n
         }
@@ -381,7 +416,8 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         Ok("yaw") => {
             return Err("TARGET=yaw needs the pose head (variant=impala-lm, aux with pose)".into())
         }
-        Ok(other) => return Err(format!("TARGET must be value or yaw, not {other}").into()),
+        Ok("action") => Target::Action,
+        Ok(other) => return Err(format!("TARGET must be value, yaw or action, not {other}").into()),
     };
     let clock = std::time::Instant::now();
     let policy = std::env::var("POLICY").unwrap_or_else(|_| "random".into());
@@ -393,6 +429,22 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             ("yaw_bins", &ep.yaw_bins),
         ];
         Tensor::write_npz(&named, file)?;
+    }
+    if matches!(target, Target::Action) {
+        // The expert's action shares with an apple in view and without: what a constant guess
+        // scores.
+        for (name, mask) in [
+            ("in view", ep.in_view.shallow_clone()),
+            ("elsewhere", ep.in_view.logical_not()),
+        ] {
+            let chosen = ep
+                .expert
+                .masked_select(&mask)
+                .bincount(None::<Tensor>, lab::NUM_ACTIONS as i64);
+            let shares =
+                Vec::<f64>::try_from(chosen.to_kind(Kind::Double) / mask.sum(Kind::Double))?;
+            println!("expert's action shares {name}: {shares:.3?}");
+        }
     }
     let steps = ep.returns.size()[0];
     let g_sd = f64::try_from(ep.returns.std(false))?;
@@ -436,6 +488,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let (fit, spread) = match target {
         Target::Value => ("EV", "sd V"),
         Target::Yaw => ("accuracy", "CE"),
+        Target::Action => ("accuracy in view", "elsewhere"),
     };
     let report = |u: u64, net: &Network, loss: f64| {
         let tr = score(net, &ep, &train[..2], target);
@@ -500,6 +553,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         let truth = match target {
             Target::Value => window(&ep.returns),
             Target::Yaw => window(&ep.yaw_bins),
+            Target::Action => window(&ep.expert),
         };
         streams.advance(&lanes, t, &out.final_state.detach());
         loss_sum += step(&mut opt, vs, &out, &truth, u)?;
@@ -508,5 +562,51 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             loss_sum = 0.0;
         }
     }
+    let games = env_or("PLAY", 0u64);
+    if games > 0 {
+        let returns = play(&net, &task, games, seed + 1_000_000)?;
+        let mean = returns.iter().sum::<f64>() / returns.len() as f64;
+        println!("played {games} episodes (sampling): mean return {mean:.2}, each {returns:?}");
+    }
     Ok(())
+}
+
+/// The network's sampled policy on `games` fresh episodes (worlds `seed`, `seed + 1`, …),
+/// one world at a time: each episode's return.
+fn play(
+    net: &Network,
+    task: &lab::TaskConfig,
+    games: u64,
+    seed: u64,
+) -> Result<Vec<f64>, Box<dyn std::error::Error>> {
+    let (h, w) = (
+        task.observation.height as i64,
+        task.observation.width as i64,
+    );
+    let mut pixels = vec![0u8; (h * w * 3) as usize];
+    let mut returns = Vec::new();
+    for g in 0..games {
+        let mut world = lab::World::new(task, seed + g)?;
+        let mut state = net.initial_state(1, Device::Cpu);
+        let (mut last, mut last_r, mut total) = (0i64, 0f32, 0f64);
+        for t in 0..task.episode_steps() {
+            world.render(&mut pixels)?;
+            let obs = Tensor::from_slice(&pixels).view([1, h, w, 3]);
+            let (out, next) = tch::no_grad(|| {
+                net.step(
+                    &obs,
+                    &Tensor::from_slice(&[last]),
+                    &Tensor::from_slice(&[last_r]),
+                    &Tensor::from_slice(&[t == 0]),
+                    &state,
+                )
+            })?;
+            state = next;
+            last = out.action.int64_value(&[0]);
+            let outcome = world.step(lab::Action::from_index(last)?);
+            (last_r, total) = (outcome.reward, total + f64::from(outcome.reward));
+        }
+        returns.push(total);
+    }
+    Ok(returns)
 }

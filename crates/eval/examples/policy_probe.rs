@@ -8,8 +8,7 @@
 //! `cargo run -p eval --release --example policy_probe -- RUN_OR_CKPT [TASK] [WORLDS] [SEED]`
 //! (defaults stage1, 16, 12345).
 
-use eval::agents::sensor::{visible_apples, wrap_deg};
-use eval::agents::APPLE_RANGE;
+use eval::agents::sensor::apple_view;
 use tch::{Device, Kind, Tensor};
 
 mod common;
@@ -20,30 +19,6 @@ const LABELS: [&str; 3] = [
     "no apple in view",
 ];
 const ACTIONS: [&str; 6] = ["fwd", "back", "left", "right", "turn L", "turn R"];
-
-/// The label of world `world`'s present view (index into `LABELS`).
-fn label(world: &lab::World, seen: &mut Vec<(f32, f32)>) -> usize {
-    let t = world.ground_truth();
-    seen.clear();
-    visible_apples(
-        world.grid(),
-        world.apples(),
-        t.x,
-        t.y,
-        t.yaw_deg,
-        APPLE_RANGE,
-        seen,
-    );
-    let ahead = seen.iter().any(|&(ax, ay)| {
-        let err = wrap_deg((ay - t.y).atan2(ax - t.x).to_degrees() - t.yaw_deg);
-        (ax - t.x).hypot(ay - t.y) <= 300.0 && err.abs() <= 15.0
-    });
-    match (ahead, seen.is_empty()) {
-        (true, _) => 0,
-        (false, false) => 1,
-        (false, true) => 2,
-    }
-}
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {
     let common::Probe {
@@ -69,7 +44,11 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let mut core: Vec<Tensor> = Vec::new(); // [steps] of [worlds, hidden]
     let mut logits: Vec<Tensor> = Vec::new();
     for _ in 0..task.episode_steps() {
-        labels.extend(lab.worlds().iter().map(|wd| label(wd, &mut seen)));
+        labels.extend(
+            lab.worlds()
+                .iter()
+                .map(|wd| apple_view(wd, &mut seen) as usize),
+        );
         let obs = Tensor::from_slice(&buf.observations).view([worlds as i64, h, w, 3]);
         let (out, next) = tch::no_grad(|| {
             net.step(

@@ -36,6 +36,7 @@ pub fn agent_config(
             AuxScale::Sum => agent::AuxScale::Sum,
         },
         learn_alpha: h.learn_alpha,
+        reward_balance: h.reward_balance,
         loss_weights_lr_scale: h.loss_weights_lr_scale,
         baseline_lr_scale: h.baseline_lr_scale,
         num_actions: lab::NUM_ACTIONS as i64,

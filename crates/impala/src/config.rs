@@ -162,6 +162,10 @@ pub struct Hyper {
     pub replay_fraction: f64,
     /// Trajectories the replay buffer keeps; default 256.
     pub replay_capacity: usize,
+    /// The reward-prediction loss (4-4) weighs the positive and the zero class equally
+    /// (`agent::losses::balanced_reward_loss`), as UNREAL's skewed sampling does; default
+    /// false (the thesis's plain mean, where 0.4 % positives leave the head at its marginal).
+    pub reward_balance: bool,
 }
 
 impl Default for Hyper {
@@ -189,6 +193,7 @@ impl Default for Hyper {
             stagger_episodes: false,
             replay_fraction: 0.0,
             replay_capacity: 256,
+            reward_balance: false,
         }
     }
 }
@@ -377,6 +382,7 @@ pub const FIELDS: &[(&str, &str)] = &[
     ("hyper.stagger_episodes", "true | false"),
     ("hyper.replay_fraction", "0 <= x < 1"),
     ("hyper.replay_capacity", "1 ..= 100000 trajectories"),
+    ("hyper.reward_balance", "true | false"),
     ("threads.env", "1 ..= 256"),
     ("threads.inference", "1 ..= 256"),
     ("threads.learner", "1 ..= 256"),

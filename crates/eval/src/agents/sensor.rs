@@ -179,3 +179,43 @@ mod tests {
         );
     }
 }
+
+/// What the camera shows of the apples, for probes that label steps by the ground truth.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum AppleView {
+    /// An apple in view within `AHEAD_RANGE` and `AHEAD_DEG` of the view axis.
+    Ahead = 0,
+    /// Apples in view (up to [`super::APPLE_RANGE`]), none of them ahead.
+    Elsewhere = 1,
+    /// No apple in view.
+    None = 2,
+}
+
+/// "Ahead": within this distance, world units (three maze cells) …
+pub const AHEAD_RANGE: f32 = 300.0;
+/// … and this angle to the view axis, degrees.
+pub const AHEAD_DEG: f32 = 15.0;
+
+/// The label of `world`'s present view; `seen` is scratch space.
+pub fn apple_view(world: &lab::World, seen: &mut Vec<(f32, f32)>) -> AppleView {
+    let t = world.ground_truth();
+    seen.clear();
+    visible_apples(
+        world.grid(),
+        world.apples(),
+        t.x,
+        t.y,
+        t.yaw_deg,
+        super::APPLE_RANGE,
+        seen,
+    );
+    let ahead = seen.iter().any(|&(ax, ay)| {
+        let err = wrap_deg((ay - t.y).atan2(ax - t.x).to_degrees() - t.yaw_deg);
+        (ax - t.x).hypot(ay - t.y) <= AHEAD_RANGE && err.abs() <= AHEAD_DEG
+    });
+    match (ahead, seen.is_empty()) {
+        (true, _) => AppleView::Ahead,
+        (false, false) => AppleView::Elsewhere,
+        (false, true) => AppleView::None,
+    }
+}
