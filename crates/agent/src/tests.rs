@@ -945,6 +945,39 @@ fn aux_scale_multiplies_the_auxiliary_terms_in_the_total() {
 }
 
 #[test]
+fn reward_balance_switches_the_learners_reward_term_to_the_balanced_loss() {
+    let _rng = exclusive();
+    let aux = AuxSet {
+        reward: true,
+        ..AuxSet::none()
+    };
+    let mut cfg = tiny_cfg(aux, Weighting::Learned);
+    let reward_term = |cfg: &AgentConfig, rewards: Option<f64>| {
+        let learner = tiny_learner(cfg, 21);
+        let mut b = batch(cfg, 22, learner.network());
+        if let Some(r) = rewards {
+            b.rewards = b.rewards.full_like(r);
+        }
+        let terms = learner.losses(&b).unwrap();
+        let (_, l) = terms
+            .aux
+            .iter()
+            .find(|(t, _)| *t == AuxTerm::Reward)
+            .unwrap();
+        value(l)
+    };
+    let plain = reward_term(&cfg, None);
+    cfg.reward_balance = true;
+    let balanced = reward_term(&cfg, None);
+    // The batch has both classes ({−0.5, 0.5, 1.5}): the weighting changes the term …
+    assert!((plain - balanced).abs() > 1e-4, "{plain} vs {balanced}");
+    // … and with one class only it is the plain mean.
+    let one_class = reward_term(&cfg, Some(-0.5));
+    cfg.reward_balance = false;
+    assert!((one_class - reward_term(&cfg, Some(-0.5))).abs() < 1e-12);
+}
+
+#[test]
 fn diagnosed_update_reports_each_terms_encoder_gradient() {
     let _rng = exclusive();
     let cfg = tiny_cfg(AuxSet::all(), Weighting::Learned);
