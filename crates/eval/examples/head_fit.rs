@@ -258,14 +258,19 @@ fn window_loss(
 ) -> Tensor {
     match target {
         Target::Value => losses::baseline_loss(truth, &out.baseline, sum) * cost,
-        Target::Yaw | Target::Action => {
-            let logits = match target {
-                Target::Yaw => out.yaw_logits.as_ref().expect("yaw head"),
-                _ => &out.policy_logits,
-            };
-            // The yaw loss is the mean cross-entropy of one-hot classes, as cloning needs.
+        Target::Yaw => {
+            let logits = out.yaw_logits.as_ref().expect("yaw head");
             let n = if sum { truth.numel() as f64 } else { 1.0 };
             losses::yaw_loss(logits, truth) * n
+        }
+        Target::Action => {
+            // Cloning: the expert's action's negative log-probability, summed or averaged.
+            let nll = -agent::action_log_probs(&out.policy_logits, truth);
+            if sum {
+                nll.sum(nll.kind())
+            } else {
+                nll.mean(nll.kind())
+            }
         }
     }
 }
