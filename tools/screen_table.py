@@ -2,7 +2,8 @@
 
     python tools/screen_table.py RUN_DIR... [--cut 2e6] [--bin 5e5]
 
-Per run, from its metrics/learner.jsonl and metrics/episodes.jsonl up to `--cut` frames:
+Per run, from its metrics/learner.jsonl and metrics/episodes.jsonl up to `--cut` frames (by
+default the longest run's last logged frame, so nothing is cut unless asked):
 the updates and frames reached, the mean return of the episodes ending in each `--bin`-frame
 bin, the mean of the last 100 episodes, and the means over the last quarter of the updates
 of the entropy, I(state; action) (`charts/policy_information`, runs from session 10 on), the
@@ -26,6 +27,12 @@ def records(path, key):
     return out
 
 
+def last_frames(run):
+    """The last frame count a run's learner logged (0 if none)."""
+    learner = records(Path(run) / "metrics" / "learner.jsonl", "frames")
+    return learner[-1]["frames"] if learner else 0
+
+
 def row(run, cut, width):
     learner = [r for r in records(Path(run) / "metrics" / "learner.jsonl", "frames") if r["frames"] <= cut]
     episodes = [e for e in records(Path(run) / "metrics" / "episodes.jsonl", "frames") if e["frames"] <= cut]
@@ -33,7 +40,7 @@ def row(run, cut, width):
         return None
     frames = learner[-1]["frames"]
     bins = []
-    for lo in range(0, int(cut), int(width)):
+    for lo in range(0, int(cut + width - 1) // int(width) * int(width), int(width)):
         rets = [e["return"] for e in episodes if lo < e["frames"] <= lo + width]
         bins.append(f"{statistics.mean(rets):.2f}" if rets else "–")
     last = [e["return"] for e in episodes[-100:]]
@@ -67,10 +74,12 @@ def row(run, cut, width):
 def main():
     ap = argparse.ArgumentParser()
     ap.add_argument("runs", nargs="+")
-    ap.add_argument("--cut", type=float, default=2e6, help="frames to cut every run at")
+    ap.add_argument("--cut", type=float, help="frames to cut every run at (default: none)")
     ap.add_argument("--bin", type=float, default=5e5, help="frames per return bin")
     a = ap.parse_args()
-    bins = " / ".join(f"{lo / 1e6:g}–{(lo + a.bin) / 1e6:g}" for lo in range(0, int(a.cut), int(a.bin)))
+    if a.cut is None:
+        a.cut = max(last_frames(run) for run in a.runs)
+    bins = " / ".join(f"{lo / 1e6:g}–{(lo + a.bin) / 1e6:g}" for lo in range(0, int(a.cut + a.bin - 1) // int(a.bin) * int(a.bin), int(a.bin)))
     print(f"| run | frames | updates | return {bins} M | last 100 | entropy (last 25 %) "
           "| I(state; action) (last 25 %) | EV median (last 25 %) | yaw (marginal) | map (marginal) "
           "| position (marginal) |")

@@ -1,23 +1,40 @@
 //! Does a trained policy react to what it sees? On fresh episodes with the checkpoint's
 //! sampled policy, every step is labelled by the ground truth — an apple in view straight
-//! ahead (within 300 units and 15° of the view axis), an apple in view elsewhere, none in
-//! view — and the policy's mean action probabilities are printed per label, with the
+//! ahead (within 300 units and 15° of the view axis), apples in view elsewhere with the
+//! nearest to the left or to the right, none in view — and the policy's mean action
+//! probabilities are printed per label (does it turn towards the apple?), with the
 //! mutual information between the agent's state and its action, I = E_t KL(π_t ‖ π̄)
 //! (0: one fixed action distribution whatever it sees; ln 6 = 1.79 at most).
 //!
 //! `cargo run -p eval --release --example policy_probe -- RUN_OR_CKPT [TASK] [WORLDS] [SEED]`
 //! (defaults stage1, 16, 12345).
 
-use eval::agents::sensor::apple_view;
+use eval::agents::sensor::{apple_view, nearest_bearing, AppleView};
 use tch::{Device, Kind, Tensor};
 
 mod common;
 
-const LABELS: [&str; 3] = [
+const LABELS: [&str; 4] = [
     "apple ahead (≤ 300, ±15°)",
-    "apple in view, elsewhere",
+    "apple in view elsewhere, nearest to the left",
+    "apple in view elsewhere, nearest to the right",
     "no apple in view",
 ];
+
+/// The step's label: an index into [`LABELS`].
+fn label(world: &lab::World, seen: &mut Vec<(f32, f32)>) -> usize {
+    match apple_view(world, seen) {
+        AppleView::Ahead => 0,
+        AppleView::None => 3,
+        AppleView::Elsewhere => {
+            let t = world.ground_truth();
+            match nearest_bearing(t.x, t.y, t.yaw_deg, seen) {
+                Some(b) if b > 0.0 => 1,
+                _ => 2,
+            }
+        }
+    }
+}
 const ACTIONS: [&str; 6] = ["fwd", "back", "left", "right", "turn L", "turn R"];
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {
@@ -44,11 +61,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let mut core: Vec<Tensor> = Vec::new(); // [steps] of [worlds, hidden]
     let mut logits: Vec<Tensor> = Vec::new();
     for _ in 0..task.episode_steps() {
-        labels.extend(
-            lab.worlds()
-                .iter()
-                .map(|wd| apple_view(wd, &mut seen) as usize),
-        );
+        labels.extend(lab.worlds().iter().map(|wd| label(wd, &mut seen)));
         let obs = Tensor::from_slice(&buf.observations).view([worlds as i64, h, w, 3]);
         let (out, next) = tch::no_grad(|| {
             net.step(

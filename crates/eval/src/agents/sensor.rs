@@ -178,6 +178,22 @@ mod tests {
             "found apples and occluded ones are not seen"
         );
     }
+
+    #[test]
+    fn nearest_bearing_is_the_nearest_apples_angle_positive_to_the_left() {
+        // Looking east from (150, 350): +y is north, to the left.
+        let seen = [(450.0, 350.0), (250.0, 450.0)];
+        let b = nearest_bearing(150.0, 350.0, 0.0, &seen).unwrap();
+        assert!(
+            (b - 45.0).abs() < 1e-4,
+            "nearest (100 east, 100 north): {b}"
+        );
+        let b = nearest_bearing(150.0, 350.0, 170.0, &seen).unwrap();
+        assert!((b + 125.0).abs() < 1e-4, "45 − 170: {b}");
+        let b = nearest_bearing(150.0, 350.0, -170.0, &[(50.0, 350.0)]).unwrap();
+        assert!((b + 10.0).abs() < 1e-4, "west from −170 wraps to −10: {b}");
+        assert_eq!(nearest_bearing(0.0, 0.0, 0.0, &[]), None);
+    }
 }
 
 /// What the camera shows of the apples, for probes that label steps by the ground truth.
@@ -196,7 +212,8 @@ pub const AHEAD_RANGE: f32 = 300.0;
 /// … and this angle to the view axis, degrees.
 pub const AHEAD_DEG: f32 = 15.0;
 
-/// The label of `world`'s present view; `seen` is scratch space.
+/// The label of `world`'s present view; `seen` is scratch space (left holding the apples in
+/// view).
 pub fn apple_view(world: &lab::World, seen: &mut Vec<(f32, f32)>) -> AppleView {
     let t = world.ground_truth();
     seen.clear();
@@ -218,4 +235,13 @@ pub fn apple_view(world: &lab::World, seen: &mut Vec<(f32, f32)>) -> AppleView {
         (false, false) => AppleView::Elsewhere,
         (false, true) => AppleView::None,
     }
+}
+
+/// Bearing of the nearest of `seen` (apples in view, as [`apple_view`] leaves them) from an
+/// eye at (x, y) looking along `yaw_deg`, degrees in [−180, 180): positive to the left, the
+/// way a left turn (+yaw) goes. `None` if `seen` is empty.
+pub fn nearest_bearing(x: f32, y: f32, yaw_deg: f32, seen: &[(f32, f32)]) -> Option<f32> {
+    let dist = |&(ax, ay): &(f32, f32)| (ax - x).hypot(ay - y);
+    let &(ax, ay) = seen.iter().min_by(|a, b| dist(a).total_cmp(&dist(b)))?;
+    Some(wrap_deg((ay - y).atan2(ax - x).to_degrees() - yaw_deg))
 }
