@@ -27,6 +27,11 @@ def records(path, key):
     return out
 
 
+def bin_starts(cut, width):
+    """The first frame of each `width`-frame bin up to `cut` (the last bin may be partial)."""
+    return range(0, -(-int(cut) // int(width)) * int(width), int(width))
+
+
 def last_frames(run):
     """The last frame count a run's learner logged (0 if none)."""
     learner = records(Path(run) / "metrics" / "learner.jsonl", "frames")
@@ -40,7 +45,7 @@ def row(run, cut, width):
         return None
     frames = learner[-1]["frames"]
     bins = []
-    for lo in range(0, int(cut + width - 1) // int(width) * int(width), int(width)):
+    for lo in bin_starts(cut, width):
         rets = [e["return"] for e in episodes if lo < e["frames"] <= lo + width]
         bins.append(f"{statistics.mean(rets):.2f}" if rets else "–")
     last = [e["return"] for e in episodes[-100:]]
@@ -79,7 +84,7 @@ def main():
     a = ap.parse_args()
     if a.cut is None:
         a.cut = max(last_frames(run) for run in a.runs)
-    bins = " / ".join(f"{lo / 1e6:g}–{(lo + a.bin) / 1e6:g}" for lo in range(0, int(a.cut + a.bin - 1) // int(a.bin) * int(a.bin), int(a.bin)))
+    bins = " / ".join(f"{lo / 1e6:g}–{(lo + a.bin) / 1e6:g}" for lo in bin_starts(a.cut, a.bin))
     print(f"| run | frames | updates | return {bins} M | last 100 | entropy (last 25 %) "
           "| I(state; action) (last 25 %) | EV median (last 25 %) | yaw (marginal) | map (marginal) "
           "| position (marginal) |")

@@ -20,6 +20,7 @@ const LABELS: [&str; 4] = [
     "apple in view elsewhere, nearest to the right",
     "no apple in view",
 ];
+const ACTIONS: [&str; 6] = ["fwd", "back", "left", "right", "turn L", "turn R"];
 
 /// The step's label: an index into [`LABELS`].
 fn label(world: &lab::World, seen: &mut Vec<(f32, f32)>) -> usize {
@@ -35,7 +36,6 @@ fn label(world: &lab::World, seen: &mut Vec<(f32, f32)>) -> usize {
         }
     }
 }
-const ACTIONS: [&str; 6] = ["fwd", "back", "left", "right", "turn L", "turn R"];
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {
     let common::Probe {
