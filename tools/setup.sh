@@ -77,6 +77,10 @@ fi
 if [ ! -x .venv/bin/maturin ] || ! .venv/bin/python -c 'import gymnasium, pytest' 2>/dev/null; then
   .venv/bin/pip install --quiet --disable-pip-version-check --no-cache-dir "gymnasium>=1.0,<2" "pytest>=7" "maturin>=1.5,<2"
 fi
+# The analysis tools (tools/*.py) read checkpoints with safetensors.
+if ! .venv/bin/python -c 'import safetensors' 2>/dev/null; then
+  .venv/bin/pip install --quiet --disable-pip-version-check --no-cache-dir "safetensors>=0.4,<1"
+fi
 VIRTUAL_ENV="$PWD/.venv" PATH="$PWD/.venv/bin:$PATH" .venv/bin/maturin develop --release --quiet \
   -m crates/py/Cargo.toml
 # The play page's browser test (crates/play/browser-test): Debian's chromium, driven by

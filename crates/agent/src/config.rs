@@ -207,6 +207,10 @@ pub struct AgentConfig {
     /// default 1 (the thesis). Its RMSProp steps are ≈ lr whatever λ_V, so only this moves it
     /// faster.
     pub baseline_lr_scale: f64,
+    /// Learning rate of the recurrent core (`core.*`) as a multiple of the network's; default 1
+    /// (the thesis). Only RL gradients reach the core and they are small, so with ε = 0.1 its
+    /// RMSProp steps are plain SGD, ≈ 1 % of the normalised parts' (`tools/optim_regime.py`).
+    pub core_lr_scale: f64,
     /// Number of discrete actions (6, thesis Table 5-3).
     pub num_actions: i64,
     /// Observation height in pixels (72).
@@ -269,6 +273,7 @@ impl Default for AgentConfig {
             reward_balance: false,
             loss_weights_lr_scale: 1.0,
             baseline_lr_scale: 1.0,
+            core_lr_scale: 1.0,
             num_actions: 6,
             obs_height: 72,
             obs_width: 96,
@@ -408,6 +413,12 @@ impl AgentConfig {
             self.baseline_lr_scale.is_finite() && self.baseline_lr_scale >= 0.0,
             "baseline_lr_scale",
             self.baseline_lr_scale,
+            "finite, >= 0",
+        )?;
+        check(
+            self.core_lr_scale.is_finite() && self.core_lr_scale >= 0.0,
+            "core_lr_scale",
+            self.core_lr_scale,
             "finite, >= 0",
         )?;
         if let Some(c) = self.grad_clip_norm {

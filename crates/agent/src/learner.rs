@@ -379,6 +379,7 @@ impl Learner {
         }
         opt.scale_lr("loss_weights.", cfg.loss_weights_lr_scale);
         opt.scale_lr("heads.baseline.", cfg.baseline_lr_scale);
+        opt.scale_lr("core.", cfg.core_lr_scale);
         Ok(Learner {
             cfg: cfg.clone(),
             vs,

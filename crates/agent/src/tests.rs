@@ -1042,14 +1042,10 @@ fn position_head_outputs_start_alive() {
     }
 }
 
-/// Each parameter's change in one update at `baseline_lr_scale`, by name (f64, same batch).
-fn one_update_steps(baseline_lr_scale: f64) -> Vec<(String, Tensor)> {
-    let cfg = AgentConfig {
-        baseline_lr_scale,
-        ..tiny_cfg(AuxSet::all(), Weighting::Learned)
-    };
-    let mut learner = tiny_learner(&cfg, 6);
-    let b = batch(&cfg, 7, learner.network());
+/// Each parameter's change in one update of `cfg`, by name (f64, same batch).
+fn one_update_steps(cfg: &AgentConfig) -> Vec<(String, Tensor)> {
+    let mut learner = tiny_learner(cfg, 6);
+    let b = batch(cfg, 7, learner.network());
     let before: Vec<(String, Tensor)> = learner
         .network()
         .parameters()
@@ -1065,24 +1061,53 @@ fn one_update_steps(baseline_lr_scale: f64) -> Vec<(String, Tensor)> {
         .collect()
 }
 
-#[test]
-fn baseline_lr_scale_multiplies_only_the_value_head_step() {
-    let _rng = exclusive();
-    let (plain, fast) = (one_update_steps(1.0), one_update_steps(10.0));
-    let mut value_params = 0;
+/// A 10× rate in `fast` moves the parameters under `prefix` 10× as far in one update and
+/// every other parameter exactly as far; returns how many parameters `prefix` has.
+fn check_lr_scale(fast: AgentConfig, prefix: &str) -> usize {
+    let plain = tiny_cfg(AuxSet::all(), Weighting::Learned);
+    let (plain, fast) = (one_update_steps(&plain), one_update_steps(&fast));
+    let mut scaled = 0;
     for ((name, d1), (_, d10)) in plain.iter().zip(&fast) {
-        if name.starts_with("heads.baseline.") {
-            value_params += 1;
+        if name.starts_with(prefix) {
+            scaled += 1;
             assert!(value(&d1.abs().max()) > 0.0, "{name} did not move");
             assert!(max_abs_diff(&(d1 * 10.0), d10) < 1e-12, "{name}");
         } else {
             assert!(
                 max_abs_diff(d1, d10) < 1e-15,
-                "{name} changed with the value head's rate"
+                "{name} changed with the rate of {prefix}*"
             );
         }
     }
-    assert_eq!(value_params, 2, "heads.baseline.weight and .bias");
+    scaled
+}
+
+#[test]
+fn baseline_lr_scale_multiplies_only_the_value_head_step() {
+    let _rng = exclusive();
+    let fast = AgentConfig {
+        baseline_lr_scale: 10.0,
+        ..tiny_cfg(AuxSet::all(), Weighting::Learned)
+    };
+    assert_eq!(
+        check_lr_scale(fast, "heads.baseline."),
+        2,
+        "weight and bias"
+    );
+}
+
+#[test]
+fn core_lr_scale_multiplies_only_the_core_step() {
+    let _rng = exclusive();
+    let fast = AgentConfig {
+        core_lr_scale: 10.0,
+        ..tiny_cfg(AuxSet::all(), Weighting::Learned)
+    };
+    assert_eq!(
+        check_lr_scale(fast, "core."),
+        2,
+        "the LSTM's kernel and bias"
+    );
 }
 
 #[test]

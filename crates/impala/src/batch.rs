@@ -39,6 +39,7 @@ pub fn agent_config(
         reward_balance: h.reward_balance,
         loss_weights_lr_scale: h.loss_weights_lr_scale,
         baseline_lr_scale: h.baseline_lr_scale,
+        core_lr_scale: h.core_lr_scale,
         num_actions: lab::NUM_ACTIONS as i64,
         obs_height: obs_h as i64,
         obs_width: obs_w as i64,

@@ -144,6 +144,9 @@ pub struct Hyper {
     pub loss_weights_lr_scale: f64,
     /// Learning rate of the value head as a multiple of `learning_rate`; default 1 (the thesis).
     pub baseline_lr_scale: f64,
+    /// Learning rate of the recurrent core as a multiple of `learning_rate`; default 1 (the
+    /// thesis).
+    pub core_lr_scale: f64,
     /// Frames over which the learning rate falls linearly to 0; 0 (default) = `total_frames`.
     /// A shorter run with the schedule of a longer one (a screening run of 2·10^6 frames of a
     /// 10^7-frame plan), or scalable_agent's 10^9 (lr almost constant).
@@ -188,6 +191,7 @@ impl Default for Hyper {
             learn_alpha: true,
             loss_weights_lr_scale: 1.0,
             baseline_lr_scale: 1.0,
+            core_lr_scale: 1.0,
             lr_anneal_frames: 0,
             diagnostics_every: 100,
             stagger_episodes: false,
@@ -377,6 +381,7 @@ pub const FIELDS: &[(&str, &str)] = &[
     ("hyper.learn_alpha", "true | false"),
     ("hyper.loss_weights_lr_scale", "0 <= x <= 10000"),
     ("hyper.baseline_lr_scale", "0 <= x <= 10000"),
+    ("hyper.core_lr_scale", "0 <= x <= 10000"),
     ("hyper.lr_anneal_frames", "0 (= total_frames) ..= 10^12"),
     ("hyper.diagnostics_every", "0 (never) ..= 10^9 updates"),
     ("hyper.stagger_episodes", "true | false"),
@@ -482,6 +487,7 @@ impl ExperimentConfig {
             true,
             10_000.0,
         )?;
+        range_f("hyper.core_lr_scale", h.core_lr_scale, 0.0, true, 10_000.0)?;
         range_u(
             "hyper.lr_anneal_frames",
             h.lr_anneal_frames,
