@@ -19,7 +19,7 @@ from collections import defaultdict
 from pathlib import Path
 
 import numpy as np
-from safetensors import safe_open
+from safetensors import SafetensorError, safe_open
 
 MS_PREFIX = "optimizer.ms."
 
@@ -27,9 +27,12 @@ MS_PREFIX = "optimizer.ms."
 def load(path):
     """The checkpoint's tensors as float32 numpy arrays (bf16 widened), by name."""
     out = {}
-    with safe_open(str(path), framework="pt") as f:
-        for name in f.keys():
-            out[name] = f.get_tensor(name).float().numpy()
+    try:
+        with safe_open(str(path), framework="pt") as f:
+            for name in f.keys():
+                out[name] = f.get_tensor(name).float().numpy()
+    except (OSError, SafetensorError) as e:
+        raise SystemExit(f"{path}: not a readable safetensors checkpoint ({e})")
     return out
 
 
