@@ -1083,31 +1083,23 @@ fn check_lr_scale(fast: AgentConfig, prefix: &str) -> usize {
 }
 
 #[test]
-fn baseline_lr_scale_multiplies_only_the_value_head_step() {
+fn lr_scales_multiply_only_the_steps_of_their_own_part() {
     let _rng = exclusive();
-    let fast = AgentConfig {
+    let base = || tiny_cfg(AuxSet::all(), Weighting::Learned);
+    let value_head = AgentConfig {
         baseline_lr_scale: 10.0,
-        ..tiny_cfg(AuxSet::all(), Weighting::Learned)
+        ..base()
     };
     assert_eq!(
-        check_lr_scale(fast, "heads.baseline."),
+        check_lr_scale(value_head, "heads.baseline."),
         2,
-        "weight and bias"
+        "weight, bias"
     );
-}
-
-#[test]
-fn core_lr_scale_multiplies_only_the_core_step() {
-    let _rng = exclusive();
-    let fast = AgentConfig {
+    let core = AgentConfig {
         core_lr_scale: 10.0,
-        ..tiny_cfg(AuxSet::all(), Weighting::Learned)
+        ..base()
     };
-    assert_eq!(
-        check_lr_scale(fast, "core."),
-        2,
-        "the LSTM's kernel and bias"
-    );
+    assert_eq!(check_lr_scale(core, "core."), 2, "the LSTM's kernel, bias");
 }
 
 #[test]
