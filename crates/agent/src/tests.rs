@@ -1042,17 +1042,15 @@ fn position_head_outputs_start_alive() {
     }
 }
 
-/// Each parameter's change in one update of `cfg`, by name (f64, same batch).
-fn one_update_steps(cfg: &AgentConfig) -> Vec<(String, Tensor)> {
-    let mut learner = tiny_learner(cfg, 6);
-    let b = batch(cfg, 7, learner.network());
+/// Each parameter's change in one update of `learner` on `b`, by name.
+fn one_update_steps(learner: &mut Learner, b: &Batch) -> Vec<(String, Tensor)> {
     let before: Vec<(String, Tensor)> = learner
         .network()
         .parameters()
         .iter()
         .map(|(n, p)| (n.clone(), p.detach().copy()))
         .collect();
-    learner.update(&b, 0.01).unwrap();
+    learner.update(b, 0.01).unwrap();
     let after = learner.network().parameters();
     before
         .into_iter()
@@ -1064,8 +1062,28 @@ fn one_update_steps(cfg: &AgentConfig) -> Vec<(String, Tensor)> {
 /// A 10× rate in `fast` moves the parameters under `prefix` 10× as far in one update and
 /// every other parameter exactly as far; returns how many parameters `prefix` has.
 fn check_lr_scale(fast: AgentConfig, prefix: &str) -> usize {
-    let plain = tiny_cfg(AuxSet::all(), Weighting::Learned);
-    let (plain, fast) = (one_update_steps(&plain), one_update_steps(&fast));
+    let mut plain = tiny_learner(&tiny_cfg(AuxSet::all(), Weighting::Learned), 6);
+    let mut fast = tiny_learner(&fast, 6);
+    // The same weights and batch for both, whatever else drew from torch's generator.
+    tch::no_grad(|| {
+        for ((_, p), (_, q)) in plain
+            .network()
+            .parameters()
+            .iter()
+            .zip(fast.network().parameters())
+        {
+            q.shallow_clone().copy_(p);
+        }
+    });
+    let b = batch(
+        &tiny_cfg(AuxSet::all(), Weighting::Learned),
+        7,
+        plain.network(),
+    );
+    let (plain, fast) = (
+        one_update_steps(&mut plain, &b),
+        one_update_steps(&mut fast, &b),
+    );
     let mut scaled = 0;
     for ((name, d1), (_, d10)) in plain.iter().zip(&fast) {
         if name.starts_with(prefix) {
@@ -1073,9 +1091,10 @@ fn check_lr_scale(fast: AgentConfig, prefix: &str) -> usize {
             assert!(value(&d1.abs().max()) > 0.0, "{name} did not move");
             assert!(max_abs_diff(&(d1 * 10.0), d10) < 1e-12, "{name}");
         } else {
+            let diff = max_abs_diff(d1, d10);
             assert!(
-                max_abs_diff(d1, d10) < 1e-15,
-                "{name} changed with the rate of {prefix}*"
+                diff < 1e-15,
+                "{name} changed with the rate of {prefix}* (by {diff:e})"
             );
         }
     }
