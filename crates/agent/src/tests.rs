@@ -1062,7 +1062,8 @@ fn one_update_steps(learner: &mut Learner, b: &Batch) -> Vec<(String, Tensor)> {
 /// A 10× rate in `fast` moves the parameters under `prefix` 10× as far in one update and
 /// every other parameter exactly as far; returns how many parameters `prefix` has.
 fn check_lr_scale(fast: AgentConfig, prefix: &str) -> usize {
-    let mut plain = tiny_learner(&tiny_cfg(AuxSet::all(), Weighting::Learned), 6);
+    let base = tiny_cfg(AuxSet::all(), Weighting::Learned);
+    let mut plain = tiny_learner(&base, 6);
     let mut fast = tiny_learner(&fast, 6);
     // The same weights and batch for both, whatever else drew from torch's generator.
     tch::no_grad(|| {
@@ -1075,11 +1076,7 @@ fn check_lr_scale(fast: AgentConfig, prefix: &str) -> usize {
             q.shallow_clone().copy_(p);
         }
     });
-    let b = batch(
-        &tiny_cfg(AuxSet::all(), Weighting::Learned),
-        7,
-        plain.network(),
-    );
+    let b = batch(&base, 7, plain.network());
     let (plain, fast) = (
         one_update_steps(&mut plain, &b),
         one_update_steps(&mut fast, &b),
