@@ -85,6 +85,14 @@ def main():
     if not any(n.startswith(MS_PREFIX) for n in now):
         raise SystemExit(f"{args.ckpt}: no optimizer state (optimizer.ms.*) in this checkpoint")
     before = load(args.against) if args.against else None
+    if before is not None:
+        weights = [n[len(MS_PREFIX):] for n in now if n.startswith(MS_PREFIX)]
+        missing = [MS_PREFIX + n for n in weights if before.get(n, np.empty(0)).shape != now[n].shape]
+        if missing:
+            raise SystemExit(
+                f"{args.against}: lacks {len(missing)} of this checkpoint's weights or their shapes (first: "
+                f"{missing[0][len(MS_PREFIX):]}); --against needs a checkpoint of the same network"
+            )
     head = "| group | params | median sqrt(ms) | share ms > eps | median step / lr | weight rms |"
     print(f"eps = {eps}")
     print(head + (" moved since --against |" if before is not None else ""))
