@@ -59,7 +59,10 @@ impl Default for AuxSet {
     }
 }
 
-/// Fixed auxiliary weights λ of eq. (4-8); a term whose task is off is ignored.
+/// Auxiliary weights λ: those of eq. (4-8) with fixed weighting; with learned weighting a
+/// constant factor on each term before its learned weight, `e^{−β_i} λ_i L_i + β_i` (all 1 is
+/// eq. 4-9 as written; the β_i can undo a λ_i ≠ 1 only at their own slow rate). A term whose
+/// task is off is ignored.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct AuxLambdas {
     /// λ_p, position MSE (4-1).
@@ -90,8 +93,8 @@ impl Default for AuxLambdas {
 /// How the auxiliary losses are combined with the IMPALA loss.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub enum Weighting {
-    /// Eq. (4-8): `L = L_IMPALA + Σ_i λ_i L_i`.
-    Fixed(AuxLambdas),
+    /// Eq. (4-8): `L = L_IMPALA + Σ_i λ_i L_i` (λ from [`AgentConfig::lambdas`]).
+    Fixed,
     /// Eq. (4-9): `L = L_IMPALA e^{-α} + α + Σ_i (L_i e^{-β_i} + β_i)`, α and β_i trainable
     /// log-variances, initialised at 0 and trained by the same optimiser.
     Learned,
@@ -192,6 +195,8 @@ pub struct AgentConfig {
     pub aux: AuxSet,
     /// Auxiliary weighting, default learned (4-9).
     pub weighting: Weighting,
+    /// The λ_i of the auxiliary terms (see [`AuxLambdas`]); default all 1.
+    pub lambdas: AuxLambdas,
     /// Scale of the auxiliary terms against the IMPALA terms; default `Mean` (as written).
     pub aux_scale: AuxScale,
     /// With learned weighting: also learn α on L_IMPALA (eq. 4-9 as written, default). `false`
@@ -268,6 +273,7 @@ impl Default for AgentConfig {
         AgentConfig {
             aux: AuxSet::all(),
             weighting: Weighting::Learned,
+            lambdas: AuxLambdas::default(),
             aux_scale: AuxScale::Mean,
             learn_alpha: true,
             reward_balance: false,
@@ -429,13 +435,14 @@ impl AgentConfig {
                 "None or finite > 0",
             )?;
         }
-        if let Weighting::Fixed(l) = &self.weighting {
+        {
+            let l = &self.lambdas;
             for (field, v) in [
-                ("weighting.position", l.position),
-                ("weighting.yaw", l.yaw),
-                ("weighting.consistency", l.consistency),
-                ("weighting.map", l.map),
-                ("weighting.reward", l.reward),
+                ("lambdas.position", l.position),
+                ("lambdas.yaw", l.yaw),
+                ("lambdas.consistency", l.consistency),
+                ("lambdas.map", l.map),
+                ("lambdas.reward", l.reward),
             ] {
                 check(finite_nonneg(v), field, v, "finite, >= 0")?;
             }
@@ -551,13 +558,13 @@ mod tests {
             ),
             (
                 AgentConfig {
-                    weighting: Weighting::Fixed(AuxLambdas {
+                    lambdas: AuxLambdas {
                         map: -2.0,
                         ..Default::default()
-                    }),
+                    },
                     ..Default::default()
                 },
-                "weighting.map",
+                "lambdas.map",
             ),
         ];
         for (cfg, field) in cases {

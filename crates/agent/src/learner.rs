@@ -560,8 +560,11 @@ impl Learner {
 
         // Each auxiliary mean enters the total times the configured scale (AuxScale).
         let scale = cfg.aux_scale.factor(t * b);
-        let scaled: Vec<(AuxTerm, Tensor)> =
-            aux.iter().map(|(term, l)| (*term, l * scale)).collect();
+        // ... and times its λ_i (eq. 4-8; a constant prior factor under learned weights).
+        let scaled: Vec<(AuxTerm, Tensor)> = aux
+            .iter()
+            .map(|(term, l)| (*term, l * (scale * term.lambda(&cfg.lambdas))))
+            .collect();
         let total = match &cfg.weighting {
             Weighting::Learned => {
                 let pairs: Vec<(&Tensor, &Tensor)> = scaled
@@ -573,12 +576,9 @@ impl Learner {
                     None => losses::learned_aux_weighting(&impala, &pairs),
                 }
             }
-            Weighting::Fixed(lambdas) => {
-                let pairs: Vec<(f64, &Tensor)> = scaled
-                    .iter()
-                    .map(|(term, l)| (term.lambda(lambdas), l))
-                    .collect();
-                losses::fixed_weighting(&impala, &pairs) // (4-8)
+            Weighting::Fixed => {
+                let pairs: Vec<(f64, &Tensor)> = scaled.iter().map(|(_, l)| (1.0, l)).collect();
+                losses::fixed_weighting(&impala, &pairs) // (4-8), λ_i applied above
             }
         };
         let (mean_entropy, policy_information) = tch::no_grad(|| {
@@ -631,10 +631,11 @@ impl Learner {
             ),
         ];
         for (term, l) in &terms.aux {
-            let w = match &cfg.weighting {
-                Weighting::Learned => (-val(self.beta(*term))).exp(),
-                Weighting::Fixed(lambdas) => term.lambda(lambdas),
-            };
+            let w = term.lambda(&cfg.lambdas)
+                * match &cfg.weighting {
+                    Weighting::Learned => (-val(self.beta(*term))).exp(),
+                    Weighting::Fixed => 1.0,
+                };
             out.push((term.name().to_string(), l, terms.aux_scale * w));
         }
         out
@@ -766,9 +767,9 @@ impl Learner {
         let betas: Vec<(AuxTerm, f64)> = self.betas.iter().map(|(t, b)| (*t, val(b))).collect();
         let weights = match &self.cfg.weighting {
             Weighting::Learned => betas.iter().map(|(t, b)| (*t, (-b).exp())).collect(),
-            Weighting::Fixed(l) => AuxTerm::enabled(&self.cfg)
+            Weighting::Fixed => AuxTerm::enabled(&self.cfg)
                 .into_iter()
-                .map(|t| (t, t.lambda(l)))
+                .map(|t| (t, t.lambda(&self.cfg.lambdas)))
                 .collect(),
         };
         let alpha = self.alpha.as_ref().map(val);

@@ -402,7 +402,8 @@ fn train_alone(term: &str) -> (f64, f64) {
         map: 0.0,
         reward: 0.0,
     };
-    let mut cfg = tiny_cfg(AuxSet::all(), Weighting::Fixed(zero));
+    let mut cfg = tiny_cfg(AuxSet::all(), Weighting::Fixed);
+    cfg.lambdas = zero;
     cfg.policy_cost = 0.0;
     cfg.baseline_cost = 0.0;
     cfg.entropy_cost = 0.0;
@@ -417,24 +418,24 @@ fn train_alone(term: &str) -> (f64, f64) {
         }
         "entropy" => cfg.entropy_cost = 1.0,
         "position" => {
-            cfg.weighting = Weighting::Fixed(AuxLambdas {
+            cfg.lambdas = AuxLambdas {
                 position: 1.0,
                 ..zero
-            })
+            }
         }
-        "yaw" => cfg.weighting = Weighting::Fixed(AuxLambdas { yaw: 1.0, ..zero }),
+        "yaw" => cfg.lambdas = AuxLambdas { yaw: 1.0, ..zero },
         "consistency" => {
-            cfg.weighting = Weighting::Fixed(AuxLambdas {
+            cfg.lambdas = AuxLambdas {
                 consistency: 1.0,
                 ..zero
-            })
+            }
         }
-        "map" => cfg.weighting = Weighting::Fixed(AuxLambdas { map: 1.0, ..zero }),
+        "map" => cfg.lambdas = AuxLambdas { map: 1.0, ..zero },
         "reward" => {
-            cfg.weighting = Weighting::Fixed(AuxLambdas {
+            cfg.lambdas = AuxLambdas {
                 reward: 1.0,
                 ..zero
-            })
+            }
         }
         other => panic!("unknown term {other}"),
     }
@@ -748,7 +749,7 @@ fn every_auxiliary_combination_builds_and_trains() {
             map: bits & 4 != 0,
             reward: bits & 8 != 0,
         };
-        for weighting in [Weighting::Learned, Weighting::Fixed(AuxLambdas::default())] {
+        for weighting in [Weighting::Learned, Weighting::Fixed] {
             let cfg = tiny_cfg(aux, weighting);
             tch::manual_seed(bits as i64);
             let mut l = Learner::new(&cfg, Device::Cpu).unwrap();
@@ -930,7 +931,7 @@ fn thesis_aux_scale_keeps_the_per_sample_weight_at_any_batch_shape() {
 #[test]
 fn aux_scale_multiplies_the_auxiliary_terms_in_the_total() {
     let _rng = exclusive();
-    let fixed = Weighting::Fixed(AuxLambdas::default());
+    let fixed = Weighting::Fixed;
     let mut cfg = tiny_cfg(AuxSet::all(), fixed);
     let mean = tiny_learner(&cfg, 15);
     let b = batch(&cfg, 16, mean.network());
@@ -942,6 +943,27 @@ fn aux_scale_multiplies_the_auxiliary_terms_in_the_total() {
     let aux: f64 = t_mean.aux.iter().map(|(_, l)| value(l)).sum();
     assert!((value(&t_mean.total) - value(&t_mean.impala) - aux).abs() < 1e-9);
     assert!((value(&t_sum.total) - value(&t_sum.impala) - n * aux).abs() < 1e-8);
+}
+
+#[test]
+fn lambdas_multiply_their_own_term_under_fixed_and_learned_weights() {
+    let _rng = exclusive();
+    for weighting in [Weighting::Fixed, Weighting::Learned] {
+        let mut cfg = tiny_cfg(AuxSet::all(), weighting);
+        let one = tiny_learner(&cfg, 15);
+        let b = batch(&cfg, 16, one.network());
+        let t_one = one.losses(&b).unwrap();
+        cfg.lambdas.map = 0.25;
+        let t_quarter = tiny_learner(&cfg, 15).losses(&b).unwrap();
+        let map = t_one.aux.iter().find(|(t, _)| *t == AuxTerm::Map).unwrap();
+        // α = β = 0 at the start, so e^{−β} = 1 and the totals differ by (0.25 − 1)·L_map.
+        let diff = value(&t_quarter.total) - value(&t_one.total);
+        assert!(
+            (diff + 0.75 * value(&map.1)).abs() < 1e-9,
+            "{weighting:?}: {diff} vs {}",
+            -0.75 * value(&map.1)
+        );
+    }
 }
 
 #[test]

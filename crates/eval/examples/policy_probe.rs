@@ -60,6 +60,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let mut seen = Vec::new();
     let mut core: Vec<Tensor> = Vec::new(); // [steps] of [worlds, hidden]
     let mut logits: Vec<Tensor> = Vec::new();
+    let mut encoded: Vec<Tensor> = Vec::new(); // [steps] of [worlds, encoder_out]
     for _ in 0..task.episode_steps() {
         labels.extend(lab.worlds().iter().map(|wd| label(wd, &mut seen)));
         let obs = Tensor::from_slice(&buf.observations).view([worlds as i64, h, w, 3]);
@@ -73,6 +74,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             )
         })?;
         state = next;
+        encoded.push(tch::no_grad(|| net.encode(&obs)).to_kind(Kind::Double));
         core.push(state.core_h.to_kind(Kind::Double));
         logits.push(out.policy_logits.to_kind(Kind::Double));
         probs.push(out.policy_logits.softmax(-1, Kind::Double));
@@ -105,6 +107,18 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             .iter()
             .map(|x| (x * 1000.0).round() / 1000.0)
             .collect::<Vec<_>>()
+    );
+    let enc = Tensor::cat(&encoded, 0); // [steps·worlds, E]
+    let enc_sd = enc.std_dim(0, true, false);
+    println!(
+        "encoder output (the core's input): {:.2} of {} units ever non-zero, {:.2} vary (sd > 0.01), \
+         mean unit sd {:.4}, mean |x| {:.4}, mean vector norm {:.3}",
+        f64::try_from(enc.gt(0.0).any_dim(0, false).to_kind(Kind::Double).mean(Kind::Double))?,
+        enc_sd.size()[0],
+        f64::try_from(enc_sd.gt(0.01).to_kind(Kind::Double).mean(Kind::Double))?,
+        f64::try_from(enc_sd.mean(Kind::Double))?,
+        f64::try_from(enc.abs().mean(Kind::Double))?,
+        f64::try_from(enc.norm_scalaropt_dim(2, [1], false).mean(Kind::Double))?,
     );
     println!("label | share of steps | {}", ACTIONS.join(" | "));
     for (k, name) in LABELS.iter().enumerate() {

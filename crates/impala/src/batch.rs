@@ -28,7 +28,14 @@ pub fn agent_config(
         },
         weighting: match cfg.weights {
             Weights::Learned => Weighting::Learned,
-            Weights::Fixed => Weighting::Fixed(AuxLambdas::default()),
+            Weights::Fixed => Weighting::Fixed,
+        },
+        lambdas: AuxLambdas {
+            position: cfg.lambdas.position,
+            yaw: cfg.lambdas.yaw,
+            consistency: cfg.lambdas.consistency,
+            map: cfg.lambdas.map,
+            reward: cfg.lambdas.reward,
         },
         aux_scale: match h.aux_scale {
             AuxScale::Mean => agent::AuxScale::Mean,
@@ -351,6 +358,18 @@ mod tests {
             1.0
         );
         assert!(batch.initial_state.pose.is_none());
+    }
+
+    #[test]
+    fn the_run_lambdas_reach_the_agent_under_either_weighting() {
+        let mut cfg = ExperimentConfig::default();
+        cfg.lambdas.map = 0.05;
+        cfg.lambdas.reward = 2.0;
+        for weights in [Weights::Learned, Weights::Fixed] {
+            cfg.weights = weights;
+            let l = agent_config(&cfg, 72, 96, 20).lambdas;
+            assert_eq!((l.map, l.reward, l.position), (0.05, 2.0, 1.0));
+        }
     }
 
     #[test]

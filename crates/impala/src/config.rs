@@ -289,6 +289,35 @@ pub fn native_bf16() -> bool {
     }
 }
 
+/// The auxiliary weights λ_i: of eq. (4-8) with `weights = "fixed"`, a constant factor on each
+/// term before its learned weight with `weights = "learned"`. All 1 (default) is the thesis.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct Lambdas {
+    /// λ_p, position.
+    pub position: f64,
+    /// λ_q, yaw.
+    pub yaw: f64,
+    /// λ_ce, consistency.
+    pub consistency: f64,
+    /// λ_M, local map.
+    pub map: f64,
+    /// λ_r, reward prediction.
+    pub reward: f64,
+}
+
+impl Default for Lambdas {
+    fn default() -> Self {
+        Lambdas {
+            position: 1.0,
+            yaw: 1.0,
+            consistency: 1.0,
+            map: 1.0,
+            reward: 1.0,
+        }
+    }
+}
+
 /// One experiment: what learns on which task for how long, and where the results go.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
@@ -301,6 +330,8 @@ pub struct ExperimentConfig {
     pub aux: Vec<Aux>,
     /// Auxiliary weighting; default learned (thesis 5-3).
     pub weights: Weights,
+    /// The λ_i of the auxiliary terms; default all 1.
+    pub lambdas: Lambdas,
     /// Total environment frames (agent steps × action repeat); default 10^7 (Stage 1).
     pub total_frames: u64,
     /// Seed of the network initialisation, the worlds and the action sampling; default 1.
@@ -332,6 +363,7 @@ impl Default for ExperimentConfig {
             variant: Variant::ImpalaLm,
             aux: vec![Aux::Pose, Aux::Map],
             weights: Weights::Learned,
+            lambdas: Lambdas::default(),
             total_frames: 10_000_000,
             seed: 1,
             actors: 20,
@@ -356,6 +388,11 @@ pub const FIELDS: &[(&str, &str)] = &[
     ("variant", "impala | impala-lm"),
     ("aux", "a subset of pose, map, consistency, reward"),
     ("weights", "learned | fixed"),
+    ("lambdas.position", "0 <= x <= 10000"),
+    ("lambdas.yaw", "0 <= x <= 10000"),
+    ("lambdas.consistency", "0 <= x <= 10000"),
+    ("lambdas.map", "0 <= x <= 10000"),
+    ("lambdas.reward", "0 <= x <= 10000"),
     ("total_frames", "1 ..= 10^12"),
     ("seed", "any u64"),
     ("actors", "1 ..= 1024"),
@@ -459,6 +496,16 @@ impl ExperimentConfig {
         )?;
         range_u("keep_checkpoints", self.keep_checkpoints as u64, 1, 1000)?;
         range_u("max_bad_updates", self.max_bad_updates as u64, 1, 1_000_000)?;
+        let l = &self.lambdas;
+        for (field, v) in [
+            ("lambdas.position", l.position),
+            ("lambdas.yaw", l.yaw),
+            ("lambdas.consistency", l.consistency),
+            ("lambdas.map", l.map),
+            ("lambdas.reward", l.reward),
+        ] {
+            range_f(field, v, 0.0, true, 10_000.0)?;
+        }
         range_f("hyper.discount", h.discount, 0.0, true, 1.0)?;
         range_u(
             "hyper.batch_size",
@@ -779,9 +826,12 @@ mod tests {
                 ("total_frames", "1e7"),
                 ("aux", "pose,map,reward"),
                 ("hyper.discount", "1"),
+                ("lambdas.map", "0.05"),
             ]),
         )
         .unwrap();
+        assert_eq!(c.lambdas.map, 0.05);
+        assert_eq!(c.lambdas.yaw, 1.0);
         assert_eq!(c.task, "smoke");
         assert_eq!(c.seed, 9);
         assert_eq!(c.total_frames, 10_000_000);
@@ -815,6 +865,7 @@ mod tests {
                 "1 ..= 20",
             ),
             ("hyper.batch_size", "0", "hyper.batch_size", "1 ..= 1280"),
+            ("lambdas.map", "-1", "lambdas.map", "0 <= x <= 10000"),
         ];
         for (key, value, field, range) in cases {
             let err = ExperimentConfig::load(None, &set(&[(key, value)]))

@@ -20,10 +20,11 @@ fn config() -> AgentConfig {
             pose: true,
             ..AuxSet::none()
         },
-        weighting: Weighting::Fixed(AuxLambdas {
+        weighting: Weighting::Fixed,
+        lambdas: AuxLambdas {
             position: 0.0,
             ..AuxLambdas::default()
-        }),
+        },
         aux_scale: AuxScale::Sum,
         policy_cost: 0.0,
         baseline_cost: 0.0,
