@@ -4,7 +4,9 @@
 //! nearest to the left or to the right, none in view — and the policy's mean action
 //! probabilities are printed per label (does it turn towards the apple?), with the
 //! mutual information between the agent's state and its action, I = E_t KL(π_t ‖ π̄)
-//! (0: one fixed action distribution whatever it sees; ln 6 = 1.79 at most).
+//! (0: one fixed action distribution whatever it sees; ln 6 = 1.79 at most). Linear probes
+//! of the label on the encoder and core outputs (ridge, fitted on the first half of the
+//! worlds, scored on the rest) say whether the features carry what the policy should read.
 //!
 //! `cargo run -p eval --release --example policy_probe -- RUN_OR_CKPT [TASK] [WORLDS] [SEED]`
 //! (defaults stage1, 16, 12345).
@@ -61,6 +63,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let mut core: Vec<Tensor> = Vec::new(); // [steps] of [worlds, hidden]
     let mut logits: Vec<Tensor> = Vec::new();
     let mut encoded: Vec<Tensor> = Vec::new(); // [steps] of [worlds, encoder_out]
+    let mut pooled: Vec<Tensor> = Vec::new(); // [steps] of [worlds, 3·H/8·W/8]: the probe's control
     for _ in 0..task.episode_steps() {
         labels.extend(lab.worlds().iter().map(|wd| label(wd, &mut seen)));
         let obs = Tensor::from_slice(&buf.observations).view([worlds as i64, h, w, 3]);
@@ -75,6 +78,11 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         })?;
         state = next;
         encoded.push(tch::no_grad(|| net.encode(&obs)).to_kind(Kind::Double));
+        pooled.push(
+            (obs.permute([0, 3, 1, 2]).to_kind(Kind::Double) / 255.0)
+                .avg_pool2d([8, 8], [8, 8], [0, 0], false, true, None::<i64>)
+                .flatten(1, -1),
+        );
         core.push(state.core_h.to_kind(Kind::Double));
         logits.push(out.policy_logits.to_kind(Kind::Double));
         probs.push(out.policy_logits.softmax(-1, Kind::Double));
@@ -120,6 +128,21 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         f64::try_from(enc.abs().mean(Kind::Double))?,
         f64::try_from(enc.norm_scalaropt_dim(2, [1], false).mean(Kind::Double))?,
     );
+    let step_labels = Tensor::from_slice(&labels.iter().map(|&l| l as i64).collect::<Vec<_>>());
+    for (name, x) in [
+        (
+            "frame's 8 × 8 pixel means (control)",
+            &Tensor::cat(&pooled, 0),
+        ),
+        ("encoder output", &enc),
+        ("core output", &Tensor::cat(&core, 0)),
+    ] {
+        let [ahead, in_view] = label_probe(x, &step_labels, worlds)?;
+        println!(
+            "linear probe on the {name}, held-out worlds: ROC AUC {ahead:.3} for an apple \
+             ahead, {in_view:.3} for an apple in view"
+        );
+    }
     println!("label | share of steps | {}", ACTIONS.join(" | "));
     for (k, name) in LABELS.iter().enumerate() {
         let idx: Vec<i64> = (0..labels.len() as i64)
@@ -148,6 +171,45 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         agent.config().hyper.discount,
     );
     Ok(())
+}
+
+/// Ridge regressions of two indicators on `x` [steps·worlds, F] (step-major), fitted on the
+/// first half of the worlds: "an apple straight ahead" and "an apple in view". Returns each
+/// one's held-out ROC AUC (0.5: the features do not tell; 1: a threshold separates them).
+fn label_probe(x: &Tensor, labels: &Tensor, worlds: usize) -> Result<[f64; 2], tch::TchError> {
+    const RIDGE: f64 = 1e-2;
+    let n = x.size()[0];
+    let opts = (Kind::Double, Device::Cpu);
+    let world = Tensor::arange(n, (Kind::Int64, Device::Cpu)).remainder(worlds as i64);
+    let fit = world.lt((worlds / 2) as i64);
+    let (fit, held) = (
+        fit.nonzero().squeeze_dim(1),
+        fit.logical_not().nonzero().squeeze_dim(1),
+    );
+    let x1 = Tensor::cat(&[x.to_kind(Kind::Double), Tensor::ones([n, 1], opts)], 1); // [N, F+1]
+    let y = Tensor::stack(&[labels.eq(0), labels.ne(3)], 1).to_kind(Kind::Double); // [N, 2]
+    let xf = x1.index_select(0, &fit);
+    let gram = xf.transpose(0, 1).matmul(&xf)
+        + Tensor::eye(xf.size()[1], opts) * (RIDGE * xf.size()[0] as f64);
+    let w = Tensor::linalg_solve(
+        &gram,
+        &xf.transpose(0, 1).matmul(&y.index_select(0, &fit)),
+        true,
+    );
+    let score = x1.index_select(0, &held).matmul(&w); // [held, 2]
+    let truth = y.index_select(0, &held);
+    let mut out = [0.0; 2];
+    for (k, auc) in out.iter_mut().enumerate() {
+        // Mann–Whitney: the share of (positive, negative) pairs the score orders correctly.
+        let s = score.select(1, k as i64);
+        let pos = truth.select(1, k as i64).gt(0.5);
+        let ranks = s.argsort(0, false).argsort(0, false).to_kind(Kind::Double) + 1.0;
+        let n_pos = f64::try_from(pos.sum(Kind::Double))?;
+        let n_neg = held.size()[0] as f64 - n_pos;
+        let rank_sum = f64::try_from(ranks.masked_select(&pos).sum(Kind::Double))?;
+        *auc = (rank_sum - n_pos * (n_pos + 1.0) / 2.0) / (n_pos * n_neg);
+    }
+    Ok(out)
 }
 
 /// Mean discounted return G_t (Monte Carlo, cut at the episode end) after each action, per
