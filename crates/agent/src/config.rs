@@ -62,8 +62,9 @@ impl Default for AuxSet {
 /// Auxiliary weights λ: those of eq. (4-8) with fixed weighting; with learned weighting a
 /// constant factor on each term before its learned weight, `e^{−β_i} λ_i L_i + β_i` (all 1 is
 /// eq. 4-9 as written; the β_i can undo a λ_i ≠ 1 only at their own slow rate). A term whose
-/// task is off is ignored.
-#[derive(Debug, Clone, Copy, PartialEq)]
+/// task is off is ignored. A run's config file holds them as its `[lambdas]` table.
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(deny_unknown_fields, default)]
 pub struct AuxLambdas {
     /// λ_p, position MSE (4-1).
     pub position: f64,
@@ -75,6 +76,19 @@ pub struct AuxLambdas {
     pub map: f64,
     /// λ_r, reward cross-entropy (4-4).
     pub reward: f64,
+}
+
+impl AuxLambdas {
+    /// Each λ with its config-file name (`lambdas.map`, …), for validation messages.
+    pub fn named(&self) -> [(&'static str, f64); 5] {
+        [
+            ("lambdas.position", self.position),
+            ("lambdas.yaw", self.yaw),
+            ("lambdas.consistency", self.consistency),
+            ("lambdas.map", self.map),
+            ("lambdas.reward", self.reward),
+        ]
+    }
 }
 
 impl Default for AuxLambdas {
@@ -436,14 +450,7 @@ impl AgentConfig {
             )?;
         }
         {
-            let l = &self.lambdas;
-            for (field, v) in [
-                ("lambdas.position", l.position),
-                ("lambdas.yaw", l.yaw),
-                ("lambdas.consistency", l.consistency),
-                ("lambdas.map", l.map),
-                ("lambdas.reward", l.reward),
-            ] {
+            for (field, v) in self.lambdas.named() {
                 check(finite_nonneg(v), field, v, "finite, >= 0")?;
             }
         }

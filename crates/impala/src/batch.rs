@@ -2,7 +2,7 @@
 //! experiment, core states as flat f32 rows (so actors can keep them in plain buffers), and B
 //! trajectories stacked into one time-major [`agent::Batch`] of shape [T+1, B, …].
 
-use agent::{AgentConfig, AuxLambdas, AuxSet, Batch, CoreState, NetSizes, Weighting};
+use agent::{AgentConfig, AuxSet, Batch, CoreState, NetSizes, Weighting};
 use tch::{Device, Kind, Tensor};
 
 use crate::config::{
@@ -30,13 +30,7 @@ pub fn agent_config(
             Weights::Learned => Weighting::Learned,
             Weights::Fixed => Weighting::Fixed,
         },
-        lambdas: AuxLambdas {
-            position: cfg.lambdas.position,
-            yaw: cfg.lambdas.yaw,
-            consistency: cfg.lambdas.consistency,
-            map: cfg.lambdas.map,
-            reward: cfg.lambdas.reward,
-        },
+        lambdas: cfg.lambdas,
         aux_scale: match h.aux_scale {
             AuxScale::Mean => agent::AuxScale::Mean,
             AuxScale::Thesis => agent::AuxScale::Thesis,

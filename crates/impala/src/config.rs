@@ -5,6 +5,7 @@
 
 use std::path::{Path, PathBuf};
 
+use agent::AuxLambdas;
 use serde::{Deserialize, Serialize};
 
 use crate::error::ConfigError;
@@ -289,35 +290,6 @@ pub fn native_bf16() -> bool {
     }
 }
 
-/// The auxiliary weights λ_i: of eq. (4-8) with `weights = "fixed"`, a constant factor on each
-/// term before its learned weight with `weights = "learned"`. All 1 (default) is the thesis.
-#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields, default)]
-pub struct Lambdas {
-    /// λ_p, position.
-    pub position: f64,
-    /// λ_q, yaw.
-    pub yaw: f64,
-    /// λ_ce, consistency.
-    pub consistency: f64,
-    /// λ_M, local map.
-    pub map: f64,
-    /// λ_r, reward prediction.
-    pub reward: f64,
-}
-
-impl Default for Lambdas {
-    fn default() -> Self {
-        Lambdas {
-            position: 1.0,
-            yaw: 1.0,
-            consistency: 1.0,
-            map: 1.0,
-            reward: 1.0,
-        }
-    }
-}
-
 /// One experiment: what learns on which task for how long, and where the results go.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
@@ -330,8 +302,9 @@ pub struct ExperimentConfig {
     pub aux: Vec<Aux>,
     /// Auxiliary weighting; default learned (thesis 5-3).
     pub weights: Weights,
-    /// The λ_i of the auxiliary terms; default all 1.
-    pub lambdas: Lambdas,
+    /// The auxiliary weights λ_i: of eq. (4-8) with `weights = "fixed"`, a constant factor on
+    /// each term before its learned weight with `weights = "learned"`; default all 1 (thesis).
+    pub lambdas: AuxLambdas,
     /// Total environment frames (agent steps × action repeat); default 10^7 (Stage 1).
     pub total_frames: u64,
     /// Seed of the network initialisation, the worlds and the action sampling; default 1.
@@ -363,7 +336,7 @@ impl Default for ExperimentConfig {
             variant: Variant::ImpalaLm,
             aux: vec![Aux::Pose, Aux::Map],
             weights: Weights::Learned,
-            lambdas: Lambdas::default(),
+            lambdas: AuxLambdas::default(),
             total_frames: 10_000_000,
             seed: 1,
             actors: 20,
@@ -496,14 +469,7 @@ impl ExperimentConfig {
         )?;
         range_u("keep_checkpoints", self.keep_checkpoints as u64, 1, 1000)?;
         range_u("max_bad_updates", self.max_bad_updates as u64, 1, 1_000_000)?;
-        let l = &self.lambdas;
-        for (field, v) in [
-            ("lambdas.position", l.position),
-            ("lambdas.yaw", l.yaw),
-            ("lambdas.consistency", l.consistency),
-            ("lambdas.map", l.map),
-            ("lambdas.reward", l.reward),
-        ] {
+        for (field, v) in self.lambdas.named() {
             range_f(field, v, 0.0, true, 10_000.0)?;
         }
         range_f("hyper.discount", h.discount, 0.0, true, 1.0)?;
