@@ -278,6 +278,11 @@ pub struct AgentConfig {
     /// units / 100). Default 1: every output starts active. 0 is the Sonnet init, under which an
     /// output whose pre-activation starts negative for all inputs stays dead (docs/RESULTS.md).
     pub position_bias: f64,
+    /// Normalise each encoder output vector to zero mean and unit variance (a LayerNorm without
+    /// trainable scale or shift) before the core, pose LSTM and map read it. Default false (the
+    /// thesis): at initialisation the residual stack's output has norm ≈ 225 and the LSTMs'
+    /// gate pre-activations sd ≈ 8, saturated (docs/RESULTS.md, session 14).
+    pub encoder_layer_norm: bool,
     /// Layer widths (Appendix A by default).
     pub sizes: NetSizes,
 }
@@ -316,6 +321,7 @@ impl Default for AgentConfig {
             channels_last: false,
             bf16: false,
             position_bias: 1.0,
+            encoder_layer_norm: false,
             sizes: NetSizes::default(),
         }
     }

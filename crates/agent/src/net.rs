@@ -130,13 +130,14 @@ impl Section {
 }
 
 /// Residual convolutional encoder (Appendix A B): image/255 → 3 sections → ReLU → flatten →
-/// Linear(256) → ReLU.
+/// Linear(256) → ReLU [→ LayerNorm without parameters, `encoder_layer_norm`].
 #[derive(Debug)]
 struct Encoder {
     sections: Vec<Section>,
     linear: Linear,
     channels_last: bool,
     bf16: bool,
+    layer_norm: bool,
 }
 
 impl Encoder {
@@ -166,6 +167,7 @@ impl Encoder {
             linear,
             channels_last: cfg.channels_last,
             bf16: cfg.bf16,
+            layer_norm: cfg.encoder_layer_norm,
         }
     }
 
@@ -187,7 +189,13 @@ impl Encoder {
         } else {
             self.linear.forward(&x)
         };
-        y.relu().to_kind(kind) // [N, encoder_out]
+        let y = y.relu().to_kind(kind); // [N, encoder_out]
+        if self.layer_norm {
+            let e = y.size()[1];
+            y.layer_norm([e], None::<&Tensor>, None::<&Tensor>, 1e-5, false) // per row: mean 0, var 1
+        } else {
+            y
+        }
     }
 }
 

@@ -946,6 +946,36 @@ fn aux_scale_multiplies_the_auxiliary_terms_in_the_total() {
 }
 
 #[test]
+fn encoder_layer_norm_gives_every_frame_mean_0_and_variance_1() {
+    let _rng = exclusive();
+    let mut cfg = tiny_cfg(AuxSet::all(), Weighting::Learned);
+    let obs = |cfg: &AgentConfig| {
+        Tensor::randint(
+            256,
+            [5, cfg.obs_height, cfg.obs_width, 3],
+            (Kind::Uint8, Device::Cpu),
+        )
+    };
+    let plain = tiny_learner(&cfg, 31);
+    let x = obs(&cfg);
+    let raw = plain.network().encode(&x); // [5, E]
+    cfg.encoder_layer_norm = true;
+    let normed = tiny_learner(&cfg, 31).network().encode(&x);
+    let (mean, var) = (
+        normed.mean_dim(1, false, Kind::Double),
+        normed.var_dim(1, false, false),
+    );
+    assert!(f64::try_from(mean.abs().max()).unwrap() < 1e-6);
+    assert!(f64::try_from((var - 1.0).abs().max()).unwrap() < 1e-3);
+    // Same weights: the normalised output is the plain one standardised per frame.
+    let mu = raw.mean_dim(1, true, Kind::Double);
+    let sd = (raw.var_dim(1, false, true) + 1e-5).sqrt();
+    let expected = (&raw - mu) / sd;
+    assert!(f64::try_from((expected - &normed).abs().max()).unwrap() < 1e-6);
+    assert!(f64::try_from(raw.mean_dim(1, false, Kind::Double).abs().max()).unwrap() > 1e-3);
+}
+
+#[test]
 fn lambdas_multiply_their_own_term_under_fixed_and_learned_weights() {
     let _rng = exclusive();
     for weighting in [Weighting::Fixed, Weighting::Learned] {

@@ -61,6 +61,7 @@ pub fn agent_config(
         channels_last: cfg.net.channels_last,
         bf16: cfg.net.bf16,
         position_bias: cfg.net.position_bias,
+        encoder_layer_norm: cfg.net.encoder_layer_norm,
         sizes: match cfg.net.size {
             NetSize::Thesis => NetSizes::default(),
             NetSize::Tiny => tiny_sizes(),

@@ -265,6 +265,9 @@ pub struct Net {
     /// Initial bias of the position head's ReLU outputs; default 1 (0: every bias at zero, the
     /// runs before Dec 15 2026, where an output could start dead, docs/RESULTS.md).
     pub position_bias: f64,
+    /// The encoder's output normalised per frame (LayerNorm, no parameters) before the LSTMs
+    /// and the map read it; default false (the thesis).
+    pub encoder_layer_norm: bool,
 }
 
 impl Default for Net {
@@ -274,6 +277,7 @@ impl Default for Net {
             channels_last: true,
             bf16: native_bf16(),
             position_bias: 1.0,
+            encoder_layer_norm: false,
         }
     }
 }
@@ -407,6 +411,7 @@ pub const FIELDS: &[(&str, &str)] = &[
     ("net.channels_last", "true | false"),
     ("net.bf16", "true | false"),
     ("net.position_bias", "0 <= x <= 100"),
+    ("net.encoder_layer_norm", "true | false"),
 ];
 
 impl ExperimentConfig {
