@@ -455,10 +455,8 @@ impl AgentConfig {
                 "None or finite > 0",
             )?;
         }
-        {
-            for (field, v) in self.lambdas.named() {
-                check(finite_nonneg(v), field, v, "finite, >= 0")?;
-            }
+        for (field, v) in self.lambdas.named() {
+            check(finite_nonneg(v), field, v, "finite, >= 0")?;
         }
         let s = &self.sizes;
         check(

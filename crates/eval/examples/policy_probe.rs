@@ -5,8 +5,9 @@
 //! probabilities are printed per label (does it turn towards the apple?), with the
 //! mutual information between the agent's state and its action, I = E_t KL(π_t ‖ π̄)
 //! (0: one fixed action distribution whatever it sees; ln 6 = 1.79 at most). Linear probes
-//! of the label on the encoder and core outputs (ridge, fitted on the first half of the
-//! worlds, scored on the rest) say whether the features carry what the policy should read.
+//! of "an apple ahead" and "an apple in view" on the encoder and core outputs, and on the
+//! frame's 8 × 8 pixel means as a control (ridge fitted on the first half of the worlds,
+//! held-out ROC AUC), say whether the features carry what the policy should read.
 //!
 //! `cargo run -p eval --release --example policy_probe -- RUN_OR_CKPT [TASK] [WORLDS] [SEED]`
 //! (defaults stage1, 16, 12345).
