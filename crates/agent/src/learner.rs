@@ -138,6 +138,15 @@ pub struct LossTerms {
     pub vtrace: VTraceReturns,
     /// Fractions of live units ([`live_fraction`]): (core LSTM output, encoder output).
     pub live_units: (f64, f64),
+    /// The core LSTM's input and output over the batch (for [`Network::core_gate_gain`]).
+    pub core_io: (Tensor, Tensor),
+}
+
+/// Per-term gradient norms of a diagnosed update ([`Learner::update_diagnosed`]).
+#[derive(Debug, Default)]
+struct GradNorms {
+    encoder: Vec<(String, f64)>,
+    core: Vec<(String, f64)>,
 }
 
 /// Values of one update, plain numbers (f64). Disabled auxiliary terms are `None`.
@@ -194,6 +203,10 @@ pub struct UpdateReport {
     pub aux_scale: f64,
     /// (term, ‖∂ weighted term / ∂ encoder‖) when the update was diagnosed, else empty.
     pub encoder_grad_norms: Vec<(String, f64)>,
+    /// (term, ‖∂ weighted term / ∂ core LSTM‖) when the update was diagnosed, else empty.
+    pub core_grad_norms: Vec<(String, f64)>,
+    /// The core's gate gain ([`Network::core_gate_gain`]) when the update was diagnosed.
+    pub core_gate_gain: Option<f64>,
     /// Number of updates applied so far, including this one.
     pub updates: u64,
     /// Where the update's wall time went.
@@ -258,6 +271,12 @@ impl UpdateReport {
         m.push(("weights/aux_scale".into(), self.aux_scale));
         for (term, norm) in &self.encoder_grad_norms {
             m.push((format!("grad_encoder/{term}"), *norm));
+        }
+        for (term, norm) in &self.core_grad_norms {
+            m.push((format!("grad_core/{term}"), *norm));
+        }
+        if let Some(g) = self.core_gate_gain {
+            m.push(("charts/core_gate_gain".into(), g));
         }
         m
     }
@@ -600,6 +619,10 @@ impl Learner {
             values,
             vtrace,
             live_units: (live_fraction(&out.core_output), live_fraction(&out.encoded)),
+            core_io: (
+                out.core_input.shallow_clone(),
+                out.core_output.shallow_clone(),
+            ),
         })
     }
 
@@ -641,30 +664,44 @@ impl Learner {
         out
     }
 
-    /// Gradient norm of each weighted term on the shared encoder's parameters (`encoder.*`):
-    /// which loss drives the representation. One extra backward pass per term; the graph is
-    /// kept for the update's own backward.
-    fn encoder_grad_norms(&self, terms: &LossTerms) -> Vec<(String, f64)> {
-        let params: Vec<Tensor> = self
-            .vs
-            .variables()
-            .into_iter()
-            .filter(|(name, t)| name.starts_with("encoder.") && t.requires_grad())
-            .map(|(_, t)| t)
+    /// Gradient norm of each weighted term on the shared encoder's parameters (`encoder.*`) and
+    /// on the recurrent core's (`core.*`): which loss drives the representation, and how much
+    /// reaches the core. One extra backward pass per term; the graph is kept for the update's
+    /// own backward. Returns (encoder norms, core norms).
+    fn term_grad_norms(&self, terms: &LossTerms) -> GradNorms {
+        let group = |prefix: &str| -> Vec<Tensor> {
+            self.vs
+                .variables()
+                .into_iter()
+                .filter(|(name, t)| name.starts_with(prefix) && t.requires_grad())
+                .map(|(_, t)| t)
+                .collect()
+        };
+        let (encoder, core) = (group("encoder."), group("core."));
+        let params: Vec<Tensor> = encoder
+            .iter()
+            .chain(&core)
+            .map(Tensor::shallow_clone)
             .collect();
-        self.weighted_terms(terms)
-            .into_iter()
-            .filter(|(_, l, w)| *w != 0.0 && l.requires_grad())
-            .map(|(name, l, w)| {
-                let grads = Tensor::run_backward(&[l], &params, true, false);
-                let sq: f64 = grads
-                    .iter()
-                    .filter(|g| g.defined())
-                    .map(|g| val(&g.to_kind(Kind::Double).square().sum(Kind::Double)))
-                    .sum();
-                (name, w.abs() * sq.sqrt())
-            })
-            .collect()
+        let norm = |grads: &[Tensor]| -> f64 {
+            grads
+                .iter()
+                .filter(|g| g.defined())
+                .map(|g| val(&g.to_kind(Kind::Double).square().sum(Kind::Double)))
+                .sum::<f64>()
+                .sqrt()
+        };
+        let mut out = GradNorms::default();
+        for (name, l, w) in self.weighted_terms(terms) {
+            if w == 0.0 || !l.requires_grad() {
+                continue;
+            }
+            let grads = Tensor::run_backward(&[l], &params, true, true);
+            let (g_enc, g_core) = grads.split_at(encoder.len());
+            out.encoder.push((name.clone(), w.abs() * norm(g_enc)));
+            out.core.push((name, w.abs() * norm(g_core)));
+        }
+        out
     }
 
     /// One learner update at `learning_rate`. A non-finite loss or gradient norm is an error
@@ -702,10 +739,14 @@ impl Learner {
                 value: total,
             });
         }
-        let encoder_grad_norms = if diagnose {
-            self.encoder_grad_norms(&terms)
+        let (grad_norms, core_gate_gain) = if diagnose {
+            let (input, output) = &terms.core_io;
+            let gain = self
+                .net
+                .core_gate_gain(input, output, &batch.dones, &batch.initial_state);
+            (self.term_grad_norms(&terms), Some(gain))
         } else {
-            Vec::new()
+            (GradNorms::default(), None)
         };
         timings.diagnostics_s = clock.elapsed().as_secs_f64() - timings.forward_s;
         let mut params = self.vs.trainable_variables();
@@ -798,7 +839,9 @@ impl Learner {
             live_core_units: terms.live_units.0,
             live_encoder_units: terms.live_units.1,
             aux_scale: terms.aux_scale,
-            encoder_grad_norms,
+            encoder_grad_norms: grad_norms.encoder,
+            core_grad_norms: grad_norms.core,
+            core_gate_gain,
             updates: self.updates,
             timings,
         })

@@ -270,6 +270,39 @@ impl LstmCell {
         }
         (Tensor::stack(&outs, 0), h, c)
     }
+
+    /// The gate pre-activations z_t = [x_t, h_{t−1}]·K + b of an [`LstmCell::unroll`] that read
+    /// `x` from `h0` and returned `outputs` [T, B, H] (h_{t−1} reset where `not_done` is 0):
+    /// [T, B, 4H] in the order i, j, f, o, before the forget bias.
+    fn pre_activations(
+        &self,
+        x: &Tensor,
+        not_done: &Tensor,
+        h0: &Tensor,
+        outputs: &Tensor,
+    ) -> Tensor {
+        let t_len = x.size()[0];
+        let h_prev = Tensor::cat(&[h0.unsqueeze(0), outputs.narrow(0, 0, t_len - 1)], 0)
+            * not_done.unsqueeze(-1); // [T, B, H]
+        Tensor::cat(&[x, &h_prev], -1).matmul(&self.kernel) + &self.bias
+    }
+
+    /// How far the gates of an unroll are from saturation: the mean over gates and samples of
+    /// σ'(z)/σ'(0) (i, f, o) and tanh'(z)/tanh'(0) (j); 1 where every gate sits at its steepest
+    /// point, near 0 where they are stuck at 0 or 1 and pass almost no gradient.
+    fn gate_gain(&self, x: &Tensor, not_done: &Tensor, h0: &Tensor, outputs: &Tensor) -> Tensor {
+        let z = self.pre_activations(x, not_done, h0, outputs);
+        let g = z.chunk(4, -1);
+        let sigmoid_gain = |z: &Tensor| -> Tensor {
+            let s = z.sigmoid();
+            &s * (1.0 - &s) * 4.0
+        };
+        let tanh_gain: Tensor = 1.0 - g[1].tanh().square();
+        let forget: Tensor = &g[2] + FORGET_BIAS;
+        let total: Tensor =
+            sigmoid_gain(&g[0]) + tanh_gain + sigmoid_gain(&forget) + sigmoid_gain(&g[3]);
+        total.mean(Kind::Double) / 4.0
+    }
 }
 
 /// Pose LSTM (128) with the position (128 → ReLU → 3 → ReLU), yaw (12 logits) and reward
@@ -401,6 +434,8 @@ pub struct NetOutput {
     pub reward_logits: Option<Tensor>,
     /// Encoder output [T+1, B, E] (the ReLU features every head and the core read).
     pub encoded: Tensor,
+    /// What the core LSTM read [T+1, B, core_in] (encoder, previous action and reward, pose).
+    pub core_input: Tensor,
     /// Core LSTM output [T+1, B, H] (the policy and value heads' input).
     pub core_output: Tensor,
     /// State after the last step.
@@ -786,6 +821,7 @@ impl Network {
             policy_logits,
             baseline,
             encoded: enc_t,
+            core_input: core_in,
             core_output: hs,
             position,
             yaw_logits,
@@ -798,10 +834,94 @@ impl Network {
             },
         })
     }
+
+    /// The core's gate gain over an [`Network::unroll`] that read `core_input` and returned
+    /// `core_output` ([`NetOutput`]; `dones` and `initial` as given to it): 1 = linear regime,
+    /// near 0 = saturated gates (a diagnostic, without gradient).
+    pub fn core_gate_gain(
+        &self,
+        core_input: &Tensor,
+        core_output: &Tensor,
+        dones: &Tensor,
+        initial: &CoreState,
+    ) -> f64 {
+        tch::no_grad(|| {
+            let dev = self.device;
+            let not_done = dones.to_device(dev).logical_not().to_kind(self.kind()); // [T+1, B]
+            let gain = self.core.gate_gain(
+                core_input,
+                &not_done,
+                &initial.core_h.to_device(dev),
+                core_output,
+            );
+            f64::try_from(gain).unwrap_or(f64::NAN)
+        })
+    }
 }
 
 /// Number of trainable scalars in a VarStore (network plus, for a learner, the learned loss
 /// weights).
 pub fn parameter_count(vs: &nn::VarStore) -> usize {
     vs.trainable_variables().iter().map(Tensor::numel).sum()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn cell(in_dim: i64, hidden: i64) -> LstmCell {
+        let vs = nn::VarStore::new(Device::Cpu);
+        LstmCell::new(&vs.root() / "cell", in_dim, hidden, &mut Vec::new())
+    }
+
+    #[test]
+    fn pre_activations_reproduce_the_unroll() {
+        tch::manual_seed(3);
+        let c = cell(5, 4);
+        let x = Tensor::randn([6, 2, 5], (Kind::Float, Device::Cpu));
+        let not_done =
+            Tensor::from_slice(&[1f32, 1., 1., 1., 0., 1., 1., 0., 1., 1., 1., 1.]).view([6, 2]);
+        let h0 = Tensor::randn([2, 4], (Kind::Float, Device::Cpu));
+        let c0 = Tensor::randn([2, 4], (Kind::Float, Device::Cpu));
+        let (outs, _, _) = c.unroll(&x, &not_done, &h0, &c0);
+        // The LSTM equations run again from the reconstructed z give the same h_t.
+        let z = c.pre_activations(&x, &not_done, &h0, &outs);
+        let mut state = c0;
+        for t in 0..6 {
+            let g = z.get(t).chunk(4, -1);
+            let keep = not_done.get(t).unsqueeze(-1);
+            state = &state * &keep * (&g[2] + FORGET_BIAS).sigmoid() + g[0].sigmoid() * g[1].tanh();
+            let h = state.tanh() * g[3].sigmoid();
+            let err = f64::try_from((h - outs.get(t)).abs().max()).unwrap();
+            assert!(err < 1e-5, "step {t}: {err}");
+        }
+    }
+
+    #[test]
+    fn gate_gain_is_one_less_the_forget_bias_at_zero_and_falls_with_scale() {
+        let c = cell(3, 2);
+        let _ = tch::no_grad(|| c.kernel.shallow_clone().zero_());
+        let x = Tensor::ones([1, 1, 3], (Kind::Float, Device::Cpu));
+        let zeros = Tensor::zeros([1, 2], (Kind::Float, Device::Cpu));
+        let ones = Tensor::ones([1, 1], (Kind::Float, Device::Cpu));
+        let outs = Tensor::zeros([1, 1, 2], (Kind::Float, Device::Cpu));
+        // z = 0 for every gate: gains 1, 1, σ'(1)/σ'(0), 1.
+        let s1 = 1.0 / (1.0 + (-1f64).exp());
+        let expected = (3.0 + 4.0 * s1 * (1.0 - s1)) / 4.0;
+        let g = f64::try_from(c.gate_gain(&x, &ones, &zeros, &outs)).unwrap();
+        assert!((g - expected).abs() < 1e-6, "{g} vs {expected}");
+        // A random kernel: larger inputs saturate more gates.
+        tch::manual_seed(4);
+        let c = cell(8, 4);
+        let x = Tensor::randn([1, 16, 8], (Kind::Float, Device::Cpu));
+        let (h0, ones) = (
+            Tensor::zeros([16, 4], (Kind::Float, Device::Cpu)),
+            Tensor::ones([1, 16], (Kind::Float, Device::Cpu)),
+        );
+        let outs = Tensor::zeros([1, 16, 4], (Kind::Float, Device::Cpu));
+        let gain =
+            |scale: f64| f64::try_from(c.gate_gain(&(&x * scale), &ones, &h0, &outs)).unwrap();
+        let (small, large) = (gain(0.1), gain(100.0));
+        assert!(small > 0.9 && large < 0.2, "{small} {large}");
+    }
 }

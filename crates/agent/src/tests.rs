@@ -1030,7 +1030,7 @@ fn reward_balance_switches_the_learners_reward_term_to_the_balanced_loss() {
 }
 
 #[test]
-fn diagnosed_update_reports_each_terms_encoder_gradient() {
+fn diagnosed_update_reports_each_terms_encoder_and_core_gradient_and_the_gate_gain() {
     let _rng = exclusive();
     let cfg = tiny_cfg(AuxSet::all(), Weighting::Learned);
     let mut learner = tiny_learner(&cfg, 17);
@@ -1048,6 +1048,24 @@ fn diagnosed_update_reports_each_terms_encoder_gradient() {
         .encoder_grad_norms
         .iter()
         .all(|(_, g)| g.is_finite() && *g > 0.0));
+    // The core gets the same terms; only the map decoder's loss does not pass through it.
+    let core: Vec<&str> = r.core_grad_norms.iter().map(|(n, _)| n.as_str()).collect();
+    assert_eq!(core, EVERY_TERM);
+    for (name, g) in &r.core_grad_norms {
+        let through_core = !matches!(
+            name.as_str(),
+            "map" | "position" | "yaw" | "consistency" | "reward"
+        );
+        assert!(g.is_finite() && (*g > 0.0) == through_core, "{name}: {g}");
+    }
+    let gain = r
+        .core_gate_gain
+        .expect("a diagnosed update reports the gate gain");
+    assert!(gain > 0.0 && gain <= 1.0, "{gain}");
+    assert!(plain.core_grad_norms.is_empty() && plain.core_gate_gain.is_none());
+    let tags: Vec<String> = r.metrics().into_iter().map(|(t, _)| t).collect();
+    assert!(tags.contains(&"grad_core/policy".to_string()));
+    assert!(tags.contains(&"charts/core_gate_gain".to_string()));
     // The diagnosis does not change the update: same loss at lr 0 twice.
     assert!((r.total_loss - plain.total_loss).abs() < 1e-9);
     assert!(r.explained_variance.is_finite() && r.mean_abs_advantage > 0.0);

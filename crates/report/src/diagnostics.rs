@@ -1,6 +1,6 @@
 //! Why a run learns or stalls, from its own `metrics/learner.jsonl`: each auxiliary loss against
 //! the loss of the best constant guess (its marginal), each loss term's gradient norm on the
-//! shared encoder, the learned weights e^{−α}, e^{−β_i}, and the policy's entropy, the value's
+//! shared encoder and on the recurrent core, the core's gate gain, the learned weights e^{−α}, e^{−β_i}, and the policy's entropy, the value's
 //! explained variance and the actors' episode spread. One figure per run.
 
 use std::path::{Path, PathBuf};
@@ -11,7 +11,7 @@ use crate::ReportError;
 
 /// The auxiliary terms that can have a marginal, in palette order.
 const AUX: [&str; 4] = ["yaw", "position", "map", "reward"];
-/// Terms whose encoder gradient norm is logged (`grad_encoder/<term>`).
+/// Terms whose gradient norms are logged (`grad_encoder/<term>`, `grad_core/<term>`).
 const TERMS: [&str; 8] = [
     "policy",
     "baseline",
@@ -97,11 +97,21 @@ pub(crate) fn panels(records: &[LearnerRecord]) -> Vec<Panel> {
             }
         }
     }
-    let grads = TERMS
-        .iter()
-        .enumerate()
-        .filter_map(|(i, t)| series(records, &format!("grad_encoder/{t}"), t, i, grad_window))
-        .collect();
+    let mut grads = Vec::new();
+    for (i, t) in TERMS.iter().enumerate() {
+        grads.extend(series(
+            records,
+            &format!("grad_encoder/{t}"),
+            t,
+            i,
+            grad_window,
+        ));
+        if let Some(mut core) = series(records, &format!("grad_core/{t}"), "", i, grad_window) {
+            core.label = format!("{t} (core)");
+            core.reference = true;
+            grads.push(core);
+        }
+    }
     let mut weights: Vec<Series> = Vec::new();
     weights.extend(series(
         records,
@@ -152,6 +162,7 @@ pub(crate) fn panels(records: &[LearnerRecord]) -> Vec<Panel> {
         ("charts/live_core_units", "live core units"),
         ("charts/live_encoder_units", "live encoder units"),
         ("charts/policy_information", "I(state; action), nats"),
+        ("charts/core_gate_gain", "core gate gain"),
     ]
     .into_iter()
     .enumerate()
@@ -165,7 +176,8 @@ pub(crate) fn panels(records: &[LearnerRecord]) -> Vec<Panel> {
             log_y: true,
         },
         Panel {
-            title: "gradient norm on the shared encoder, per weighted term".into(),
+            title: "gradient norm per weighted term: shared encoder (solid), core LSTM (dashed)"
+                .into(),
             series: grads,
             log_y: true,
         },
@@ -238,5 +250,34 @@ mod tests {
         assert_eq!(labels, ["yaw", "yaw marginal"]);
         assert!(p[0].series[1].reference);
         assert!(p[1].series.is_empty(), "no gradient norms were logged");
+    }
+
+    #[test]
+    fn core_gradients_are_dashed_beside_the_encoders_and_the_gate_gain_joins_the_policy_panel() {
+        let rs: Vec<LearnerRecord> = (0..4)
+            .map(|i| {
+                record(
+                    i,
+                    &[
+                        ("grad_encoder/policy", 2.0),
+                        ("grad_core/policy", 0.5),
+                        ("grad_encoder/map", 90.0),
+                        ("charts/core_gate_gain", 0.3),
+                    ],
+                )
+            })
+            .collect();
+        let p = panels(&rs);
+        let grads: Vec<(&str, bool)> = p[1]
+            .series
+            .iter()
+            .map(|s| (s.label.as_str(), s.reference))
+            .collect();
+        assert_eq!(
+            grads,
+            [("policy", false), ("policy (core)", true), ("map", false)]
+        );
+        assert_eq!(p[1].series[0].colour, p[1].series[1].colour);
+        assert!(p[3].series.iter().any(|s| s.label == "core gate gain"));
     }
 }
