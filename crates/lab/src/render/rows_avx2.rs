@@ -1,5 +1,5 @@
-//! The AVX2 row pass: 8 pixels per step, masked gathers for wall, decal, floor and sky
-//! texels; the same integer operations (and bytes) as [`Renderer::compose_scalar`].
+//! The AVX2 row pass: 8 pixels per step, 8-lane texel fetches ([`gather8`]) for wall, decal,
+//! floor and sky texels; the same integer operations (and bytes) as [`Renderer::compose_scalar`].
 //!
 //! One loop per row kind — sky rows above the horizon, floor rows below — so the 8-pixel
 //! step tests neither the row kind nor, in whole groups, the end of the row; the wall
@@ -70,7 +70,7 @@ impl RowKind for SkyRow {
         let az = lanes(&rows.az);
         let idx = _mm256_or_si256(load(self.sky_row.add(c)), az);
         // SAFETY: row < rows and az < P, so idx < rows · P = texels.len().
-        let px = _mm256_i32gather_epi32::<4>(me.sky, idx);
+        let px = gather8(me.sky, idx);
         me.some_wall8(rows, self.rv, px)
     }
 }
@@ -250,7 +250,7 @@ impl Tables {
             _mm256_or_si256(_mm256_sll_epi32(tv, f.vshift), u),
         );
         // SAFETY: base is a floor texture's start and the offset lies inside its mip.
-        shade8(_mm256_i32gather_epi32::<4>(self.floors, t), light)
+        shade8(gather8(self.floors, t), light)
     }
 
     /// `px` with the wall (and decal) texels of the columns of group `rows` in the lanes
@@ -264,8 +264,8 @@ impl Tables {
             _mm256_and_si256(_mm256_srai_epi32::<16>(v), ld(&cols.vmask)),
         );
         // SAFETY: for wall lanes, base + (v & vmask) lies inside the column's mip; other
-        // lanes are not loaded (mask).
-        let mut texel = _mm256_mask_i32gather_epi32::<4>(px, self.walls, t, wall);
+        // lanes are masked to index 0, the walls' first texel.
+        let mut texel = gather8(self.walls, _mm256_and_si256(t, wall));
         if Group::has(rows.decal, _mm256_cvtsi256_si32(rv)) {
             let (d0, d1) = (ld(&cols.d0), ld(&cols.d1));
             let shown = _mm256_andnot_si256(_mm256_cmpgt_epi32(d0, rv), _mm256_cmpgt_epi32(d1, rv));
@@ -276,8 +276,9 @@ impl Tables {
                 _mm256_and_si256(_mm256_srai_epi32::<16>(dv), ld(&cols.dmask)),
             );
             // SAFETY: for decal lanes, dbase + (dv & dmask) lies inside the column's decal
-            // mip; other lanes are not loaded.
-            texel = _mm256_mask_i32gather_epi32::<4>(texel, self.decals, dt, decal);
+            // mip; other lanes are masked to index 0, the decals' first texel.
+            let d = gather8(self.decals, _mm256_and_si256(dt, decal));
+            texel = _mm256_blendv_epi8(texel, d, decal);
         }
         _mm256_blendv_epi8(px, shade8(texel, ld(&cols.shade)), wall)
     }
@@ -335,8 +336,18 @@ unsafe fn fetch(base: *const i32, idx: __m256i) -> __m256i {
     if first == _mm256_extract_epi32::<7>(idx) {
         _mm256_set1_epi32(*base.add(first as usize))
     } else {
-        _mm256_i32gather_epi32::<4>(base, idx)
+        gather8(base, idx)
     }
+}
+
+/// `base[idx]` per lane by 8 scalar loads: on this project's AMD Zen 3 VM ≈ 5 % more frames/s
+/// than `vpgatherdd` (docs/PERFORMANCE.md); every index must lie inside `base`'s buffer.
+#[inline(always)]
+unsafe fn gather8(base: *const i32, idx: __m256i) -> __m256i {
+    let mut i = [0i32; LANES];
+    _mm256_storeu_si256(i.as_mut_ptr() as *mut __m256i, idx);
+    let at = |k: usize| *base.add(i[k] as usize);
+    _mm256_setr_epi32(at(0), at(1), at(2), at(3), at(4), at(5), at(6), at(7))
 }
 
 /// Packs 8 texels to 24 RGB bytes (then 8 undefined ones): per 128-bit lane, bytes R, G, B
