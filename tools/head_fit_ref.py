@@ -1,18 +1,21 @@
 """Reference for the `head_fit` example: how well a plain feed-forward network regresses the
-Monte Carlo return (or classifies the yaw bin) on the same recorded frames.
+Monte Carlo return, or classifies the yaw bin, the recording policy's action (`action`:
+behaviour cloning) or whether an apple is ahead, elsewhere in view or not in view (`apple`),
+on the same recorded frames.
 
     DUMP=F.npz POLICY=frontier:0.2 WORLDS=28 target/release/examples/head_fit adam:0.00025 0
-    .venv/bin/python tools/head_fit_ref.py F.npz --net nature|impala [--target value|yaw]
-        [--steps 800] [--lr 2.5e-4] [--window 20]
+    .venv/bin/python tools/head_fit_ref.py F.npz --net nature|impala
+        [--target value|yaw|action|apple] [--steps 800] [--lr 2.5e-4] [--window 20]
 
 `nature` is Stable-Baselines3's `CnnPolicy` feature extractor (Nature CNN, orthogonal
 initialisation), the critic that learned in docs/RESULTS.md's PPO run; `impala` is our Appendix-A
 encoder (three residual sections, 1/sqrt(fan-in) truncated-normal initialisation) with the value
 head straight on it, no LSTM. Minibatches of 160 random frames of the first worlds − 4 worlds (or, with --window T,
 160/T runs of T consecutive steps, as the learner's batches),
-Adam on the mean squared error (value) or cross-entropy (yaw); every 100 steps the explained
-variance (value) or accuracy and cross-entropy (yaw) on 2 training and the 4 held-out worlds,
-and the fraction of the feature units that vary on the held-out frames.
+Adam on the mean squared error (value) or cross-entropy (the classes); every 100 steps the explained
+variance (value) or accuracy and cross-entropy (the classes) on 2 training and the 4 held-out
+worlds, the held-out accuracy on frames with an apple ahead / elsewhere in view / none (the
+classes), and the fraction of the feature units that vary on the held-out frames.
 """
 
 import argparse
@@ -28,14 +31,14 @@ def trunc_normal_(w, fan_in):
 
 
 class Nature(nn.Module):
-    def __init__(self, h, w):
+    def __init__(self, h, w, out=12):
         super().__init__()
         self.cnn = nn.Sequential(
             nn.Conv2d(3, 32, 8, 4), nn.ReLU(), nn.Conv2d(32, 64, 4, 2), nn.ReLU(),
             nn.Conv2d(64, 64, 3, 1), nn.ReLU(), nn.Flatten())
         n = self.cnn(torch.zeros(1, 3, h, w)).shape[1]
         self.linear = nn.Linear(n, 512)
-        self.value = nn.Linear(512, 12)
+        self.value = nn.Linear(512, out)
         for m in self.modules():
             if isinstance(m, (nn.Conv2d, nn.Linear)):
                 nn.init.orthogonal_(m.weight, gain=np.sqrt(2))
@@ -47,7 +50,7 @@ class Nature(nn.Module):
 
 
 class Impala(nn.Module):
-    def __init__(self, h, w, channels=(16, 32, 32), blocks=2):
+    def __init__(self, h, w, out=12, channels=(16, 32, 32), blocks=2):
         super().__init__()
         self.sections = nn.ModuleList()
         c_in = 3
@@ -58,7 +61,7 @@ class Impala(nn.Module):
             c_in = c
         n = self.trunk(torch.zeros(1, 3, h, w)).shape[1]
         self.linear = nn.Linear(n, 256)
-        self.value = nn.Linear(256, 12)
+        self.value = nn.Linear(256, out)
         for m in self.modules():
             if isinstance(m, nn.Conv2d):
                 trunc_normal_(m.weight, m.in_channels * 9)
@@ -103,11 +106,11 @@ class TfLstm(nn.Module):
 class Recurrent(nn.Module):
     """Our encoder, then an LSTM of `hidden` units, then the head (the pose/core path)."""
 
-    def __init__(self, h, w, hidden):
+    def __init__(self, h, w, hidden, out=12):
         super().__init__()
         self.encoder = Impala(h, w)
         self.lstm = TfLstm(256, hidden)
-        self.value = nn.Linear(hidden, 12)
+        self.value = nn.Linear(hidden, out)
         trunc_normal_(self.value.weight, hidden)
         nn.init.zeros_(self.value.bias)
 
@@ -124,7 +127,7 @@ def main():
     ap.add_argument("npz")
     ap.add_argument("--net", choices=["nature", "impala", "impala-lstm"], default="nature")
     ap.add_argument("--hidden", type=int, default=128, help="LSTM units of impala-lstm")
-    ap.add_argument("--target", choices=["value", "yaw"], default="value")
+    ap.add_argument("--target", choices=["value", "yaw", "action", "apple"], default="value")
     ap.add_argument("--steps", type=int, default=800)
     ap.add_argument("--lr", type=float, default=2.5e-4)
     ap.add_argument("--batch", type=int, default=160)
@@ -139,10 +142,16 @@ def main():
     rng = np.random.default_rng(a.seed)
     data = np.load(a.npz)
     obs, returns = data["obs"], data["returns"]  # [S, W, H, W, 3] u8, [S, W]
-    bins = data["yaw_bins"] if a.target == "yaw" else None  # [S, W] i64
+    key, classes = {"yaw": ("yaw_bins", 12), "action": ("expert", 6),
+                    "apple": ("view_class", 3)}.get(a.target, (None, 1))
+    if key is not None and key not in data:
+        raise SystemExit(f"{a.npz} has no {key!r}: dump it again with this head_fit build")
+    bins = data[key] if key else None  # [S, W] i64
+    view = data["view_class"] if "view_class" in data else None  # [S, W]: 0 ahead, 1 else, 2 none
     steps, worlds, h, w, _ = obs.shape
     recurrent = a.net == "impala-lstm"
-    net = Recurrent(h, w, a.hidden) if recurrent else (Nature if a.net == "nature" else Impala)(h, w)
+    net = (Recurrent(h, w, a.hidden, classes) if recurrent
+           else (Nature if a.net == "nature" else Impala)(h, w, classes))
     opt = torch.optim.Adam(net.parameters(), lr=a.lr)
 
     def frames(t, j):
@@ -169,19 +178,35 @@ def main():
         if bins is not None:
             y = torch.from_numpy(bins[:, ids].T.reshape(-1))
             ce = nn.functional.cross_entropy(out, y).item()
-            return (out.argmax(-1) == y).float().mean().item(), ce, live
+            hit = (out.argmax(-1) == y).float()
+            by_view = ([hit[torch.from_numpy(view[:, ids].T.reshape(-1) == c)].mean().item()
+                        for c in range(3)] if view is not None else [])
+            return hit.mean().item(), ce, live, by_view
         v, g = out[:, 0].numpy(), returns[:, ids].T.reshape(-1)
-        return 1 - np.var(g - v) / np.var(g), v.std(), live
+        return 1 - np.var(g - v) / np.var(g), v.std(), live, []
 
     train_worlds = worlds - 4
+    if bins is not None:  # what the most frequent training class scores on held-out frames
+        guess = np.bincount(bins[:, :train_worlds].ravel(), minlength=classes).argmax()
+        held = bins[:, train_worlds:]
+        line = f"constant guess (class {guess}): held-out {np.mean(held == guess):.3f}"
+        if view is not None:
+            v = view[:, train_worlds:]
+            line += "  ahead / elsewhere / none " + " / ".join(
+                f"{np.mean(held[v == c] == guess):.3f}" for c in range(3))
+            line += "  (share of frames " + " / ".join(
+                f"{np.mean(v == c):.3f}" for c in range(3)) + ")"
+        print(line, flush=True)
     clock = time.time()
     for step in range(a.steps + 1):
         if step % a.every == 0:
-            ev_tr, sd_tr, _ = evaluate(list(range(2)))
-            ev_te, sd_te, live = evaluate(list(range(train_worlds, worlds)))
+            ev_tr, sd_tr, _, _ = evaluate(list(range(2)))
+            ev_te, sd_te, live, by_view = evaluate(list(range(train_worlds, worlds)))
             fit, spread = ("accuracy", "CE") if bins is not None else ("EV", "sd V")
+            split = ("  ahead / elsewhere / none " + " / ".join(f"{x:.3f}" for x in by_view)
+                     if by_view else "")
             print(f"step {step:5}  {fit} train {ev_tr:6.3f} ({spread} {sd_tr:.3f})  held-out "
-                  f"{ev_te:6.3f} ({spread} {sd_te:.3f})  live features {live:.2f}  "
+                  f"{ev_te:6.3f} ({spread} {sd_te:.3f}){split}  live features {live:.2f}  "
                   f"{time.time() - clock:.0f} s", flush=True)
         if step == a.steps:
             break

@@ -31,7 +31,8 @@
 //! learner's batch with as many actors as B); SHUFFLE=1 draws B windows at random worlds and
 //! times from a zero state instead; CENTRE=1 starts the
 //! baseline's bias at the training returns' mean; DUMP=FILE.npz writes the recorded `obs`,
-//! `returns` and `yaw_bins` (tools/value_fit_ref.py).
+//! `returns`, `yaw_bins`, `expert` (the recording policy's choice) and `view_class` (0 an apple
+//! ahead, 1 elsewhere in view, 2 none) for tools/head_fit_ref.py.
 
 use agent::{live_fraction, losses, Network, RmsProp};
 use eval::agents::sensor::{apple_view, AppleView};
@@ -48,6 +49,7 @@ struct Episodes {
     yaw_bins: Tensor,     // i64 [S, W], the heading's bin at the observation
     expert: Tensor,       // i64 [S, W], the recording policy's own choice (random: the action)
     in_view: Tensor,      // bool [S, W], an apple in view
+    view_class: Tensor,   // i64 [S, W], `AppleView`: 0 ahead, 1 elsewhere in view, 2 none
 }
 
 fn env_or<T: std::str::FromStr>(name: &str, default: T) -> T {
@@ -87,9 +89,9 @@ fn record(
         vec![0f32; steps * worlds],
         vec![0i64; steps * worlds],
     );
-    let (mut expert, mut in_view, mut seen) = (
+    let (mut expert, mut view, mut seen) = (
         vec![0i64; steps * worlds],
-        vec![false; steps * worlds],
+        vec![0i64; steps * worlds],
         vec![],
     );
     for j in 0..worlds {
@@ -107,7 +109,7 @@ fn record(
                 .render(&mut obs[k * frame..(k + 1) * frame])
                 .expect("render");
             yaw[k] = i64::from(world.ground_truth().yaw_bin);
-            in_view[k] = apple_view(&world, &mut seen) != AppleView::None;
+            view[k] = apple_view(&world, &mut seen) as i64;
             prev[k] = last.map_or(0, |a: lab::Action| a.index() as i64);
             rin[k] = last_r;
             let random =
@@ -141,6 +143,7 @@ fn record(
         }
     }
     let (s, w) = (steps as i64, worlds as i64);
+    let in_view: Vec<bool> = view.iter().map(|&v| v != AppleView::None as i64).collect();
     let mut dones = vec![false; steps * worlds];
     dones[..worlds].iter_mut().for_each(|d| *d = true);
     Episodes {
@@ -152,6 +155,7 @@ fn record(
         yaw_bins: Tensor::from_slice(&yaw).view([s, w]),
         expert: Tensor::from_slice(&expert).view([s, w]),
         in_view: Tensor::from_slice(&in_view).view([s, w]),
+        view_class: Tensor::from_slice(&view).view([s, w]),
     }
 }
 
@@ -432,6 +436,8 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             ("obs", &ep.obs),
             ("returns", &ep.returns),
             ("yaw_bins", &ep.yaw_bins),
+            ("expert", &ep.expert),
+            ("view_class", &ep.view_class),
         ];
         Tensor::write_npz(&named, file)?;
     }

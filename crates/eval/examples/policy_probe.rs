@@ -7,7 +7,8 @@
 //! (0: one fixed action distribution whatever it sees; ln 6 = 1.79 at most). Linear probes
 //! of "an apple ahead" and "an apple in view" on the encoder and core outputs, and on the
 //! frame's 8 × 8 pixel means as a control (ridge fitted on the first half of the worlds,
-//! held-out ROC AUC), say whether the features carry what the policy should read.
+//! held-out ROC AUC), say whether the features carry what the policy should read; the core's
+//! gate gain says whether its LSTM still works in its linear range.
 //!
 //! `cargo run -p eval --release --example policy_probe -- RUN_OR_CKPT [TASK] [WORLDS] [SEED]`
 //! (defaults stage1, 16, 12345).
@@ -64,30 +65,35 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let mut core: Vec<Tensor> = Vec::new(); // [steps] of [worlds, hidden]
     let mut logits: Vec<Tensor> = Vec::new();
     let mut encoded: Vec<Tensor> = Vec::new(); // [steps] of [worlds, encoder_out]
+    let mut gains: Vec<f64> = Vec::new(); // the core's gate gain at each step
     let mut pooled: Vec<Tensor> = Vec::new(); // [steps] of [worlds, 3·H/8·W/8]: the probe's control
     for _ in 0..task.episode_steps() {
         labels.extend(lab.worlds().iter().map(|wd| label(wd, &mut seen)));
         let obs = Tensor::from_slice(&buf.observations).view([worlds as i64, h, w, 3]);
-        let (out, next) = tch::no_grad(|| {
-            net.step(
-                &obs,
-                &Tensor::from_slice(&prev),
-                &Tensor::from_slice(&buf.rewards),
-                &Tensor::from_slice(&first),
+        let dones = Tensor::from_slice(&first).unsqueeze(0); // [1, worlds]
+        let out = tch::no_grad(|| {
+            net.unroll(
+                &obs.unsqueeze(0),
+                &Tensor::from_slice(&prev).unsqueeze(0),
+                &Tensor::from_slice(&buf.rewards).unsqueeze(0),
+                &dones,
                 &state,
             )
         })?;
-        state = next;
-        encoded.push(tch::no_grad(|| net.encode(&obs)).to_kind(Kind::Double));
+        gains.push(net.core_gate_gain(&out.core_input, &out.core_output, &dones, &state));
+        state = out.final_state;
+        encoded.push(out.encoded.squeeze_dim(0).to_kind(Kind::Double));
+        let step_logits = out.policy_logits.squeeze_dim(0); // [worlds, 6]
+        let action = tch::no_grad(|| step_logits.softmax(-1, Kind::Float).multinomial(1, true));
         pooled.push(
             (obs.permute([0, 3, 1, 2]).to_kind(Kind::Double) / 255.0)
                 .avg_pool2d([8, 8], [8, 8], [0, 0], false, true, None::<i64>)
                 .flatten(1, -1),
         );
         core.push(state.core_h.to_kind(Kind::Double));
-        logits.push(out.policy_logits.to_kind(Kind::Double));
-        probs.push(out.policy_logits.softmax(-1, Kind::Double));
-        out.action.copy_data(&mut actions, worlds);
+        logits.push(step_logits.to_kind(Kind::Double));
+        probs.push(step_logits.softmax(-1, Kind::Double));
+        action.copy_data(&mut actions, worlds);
         lab.step(&actions, &mut buf)?;
         taken.extend_from_slice(&actions);
         rewards.extend(buf.rewards.iter().map(|&r| f64::from(r).clamp(-1.0, 1.0)));
@@ -116,6 +122,10 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             .iter()
             .map(|x| (x * 1000.0).round() / 1000.0)
             .collect::<Vec<_>>()
+    );
+    println!(
+        "core gate gain (1 = linear, near 0 = saturated): {:.3}",
+        gains.iter().sum::<f64>() / gains.len().max(1) as f64
     );
     let enc = Tensor::cat(&encoded, 0); // [steps·worlds, E]
     let enc_sd = enc.std_dim(0, true, false);
