@@ -283,6 +283,11 @@ pub struct AgentConfig {
     /// thesis): at initialisation the residual stack's output has norm ≈ 225 and the LSTMs'
     /// gate pre-activations sd ≈ 8, saturated (docs/RESULTS.md, session 14).
     pub encoder_layer_norm: bool,
+    /// The policy and baseline heads read the encoder's output beside the core's (a skip
+    /// connection past the core LSTM). Default false (Appendix A: the core's output alone);
+    /// the core barely trains under the thesis's optimiser (docs/RESULTS.md, session 13), so
+    /// without it the policy reads the frame only through a near-random recurrent layer.
+    pub head_skip: bool,
     /// Layer widths (Appendix A by default).
     pub sizes: NetSizes,
 }
@@ -322,6 +327,7 @@ impl Default for AgentConfig {
             bf16: false,
             position_bias: 1.0,
             encoder_layer_norm: false,
+            head_skip: false,
             sizes: NetSizes::default(),
         }
     }

@@ -557,13 +557,14 @@ impl Network {
         };
         let core_in = s.encoder_out + cfg.num_actions + 1 + pose_in;
         let core = LstmCell::new(path / "core" / "lstm", core_in, s.core_hidden, &mut reg);
+        let head_in = s.core_hidden + if cfg.head_skip { s.encoder_out } else { 0 };
         let policy = Linear::new(
             path / "heads" / "policy",
-            s.core_hidden,
+            head_in,
             cfg.num_actions,
             &mut reg,
         );
-        let baseline = Linear::new(path / "heads" / "baseline", s.core_hidden, 1, &mut reg);
+        let baseline = Linear::new(path / "heads" / "baseline", head_in, 1, &mut reg);
         Ok(Network {
             cfg: cfg.clone(),
             encoder,
@@ -815,8 +816,13 @@ impl Network {
             &initial.core_h.to_device(dev),
             &initial.core_c.to_device(dev),
         ); // [T+1, B, 256]
-        let policy_logits = self.policy.forward(&hs); // [T+1, B, A]
-        let baseline = self.baseline.forward(&hs).squeeze_dim(-1); // [T+1, B]
+        let head_in = if c.head_skip {
+            Tensor::cat(&[&hs, &enc_t], -1) // [T+1, B, 256+E]
+        } else {
+            hs.shallow_clone()
+        };
+        let policy_logits = self.policy.forward(&head_in); // [T+1, B, A]
+        let baseline = self.baseline.forward(&head_in).squeeze_dim(-1); // [T+1, B]
         Ok(NetOutput {
             policy_logits,
             baseline,

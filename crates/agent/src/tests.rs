@@ -1213,3 +1213,37 @@ fn live_fraction_counts_units_that_vary_over_the_batch() {
         "{r:?}"
     );
 }
+
+#[test]
+fn head_skip_heads_read_the_core_and_the_encoder() {
+    let _rng = exclusive();
+    let mut cfg = tiny_cfg(AuxSet::all(), Weighting::Learned);
+    cfg.head_skip = true;
+    let learner = tiny_learner(&cfg, 41);
+    let net = learner.network();
+    let b = batch(&cfg, 43, net);
+    let out = net
+        .unroll(&b.obs, &b.actions, &b.rewards, &b.dones, &b.initial_state)
+        .unwrap();
+    let param = |name: &str| {
+        let (_, t) = net.parameters().iter().find(|(n, _)| n == name).unwrap();
+        t.shallow_clone()
+    };
+    let (h, e) = (cfg.sizes.core_hidden, cfg.sizes.encoder_out);
+    for (head, got) in [
+        ("policy", out.policy_logits.shallow_clone()),
+        ("baseline", out.baseline.unsqueeze(-1)),
+    ] {
+        let w = param(&format!("heads.{head}.weight")); // [out, H + E]
+        assert_eq!(w.size()[1], h + e);
+        let bias = param(&format!("heads.{head}.bias"));
+        let want = out.core_output.matmul(&w.narrow(1, 0, h).tr())
+            + out.encoded.matmul(&w.narrow(1, h, e).tr())
+            + bias;
+        assert!(f64::try_from((&want - &got).abs().max()).unwrap() < 1e-9);
+        // The encoder's share is not zero: dropping it changes the output.
+        let core_only =
+            out.core_output.matmul(&w.narrow(1, 0, h).tr()) + param(&format!("heads.{head}.bias"));
+        assert!(f64::try_from((&core_only - &got).abs().max()).unwrap() > 1e-6);
+    }
+}

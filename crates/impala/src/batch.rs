@@ -62,6 +62,7 @@ pub fn agent_config(
         bf16: cfg.net.bf16,
         position_bias: cfg.net.position_bias,
         encoder_layer_norm: cfg.net.encoder_layer_norm,
+        head_skip: cfg.net.head_skip,
         sizes: match cfg.net.size {
             NetSize::Thesis => NetSizes::default(),
             NetSize::Tiny => tiny_sizes(),

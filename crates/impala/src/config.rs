@@ -268,6 +268,9 @@ pub struct Net {
     /// The encoder's output normalised per frame (LayerNorm, no parameters) before the LSTMs
     /// and the map read it; default false (the thesis).
     pub encoder_layer_norm: bool,
+    /// The policy and baseline heads read the encoder's output beside the core's (a skip
+    /// past the core LSTM); default false (Appendix A).
+    pub head_skip: bool,
 }
 
 impl Default for Net {
@@ -278,6 +281,7 @@ impl Default for Net {
             bf16: native_bf16(),
             position_bias: 1.0,
             encoder_layer_norm: false,
+            head_skip: false,
         }
     }
 }
@@ -412,6 +416,7 @@ pub const FIELDS: &[(&str, &str)] = &[
     ("net.bf16", "true | false"),
     ("net.position_bias", "0 <= x <= 100"),
     ("net.encoder_layer_norm", "true | false"),
+    ("net.head_skip", "true | false"),
 ];
 
 impl ExperimentConfig {
