@@ -31,8 +31,9 @@
 //! learner's batch with as many actors as B); SHUFFLE=1 draws B windows at random worlds and
 //! times from a zero state instead; CENTRE=1 starts the
 //! baseline's bias at the training returns' mean; DUMP=FILE.npz writes the recorded `obs`,
-//! `returns`, `yaw_bins`, `expert` (the recording policy's choice) and `view_class` (0 an apple
-//! ahead, 1 elsewhere in view, 2 none) for tools/head_fit_ref.py.
+//! `returns`, `yaw_bins`, `expert` (the recording policy's choice), `prev_actions` (the action
+//! taken before each step) and `view_class` (0 an apple ahead, 1 elsewhere in view, 2 none) for
+//! tools/head_fit_ref.py.
 
 use agent::{live_fraction, losses, Network, RmsProp};
 use eval::agents::sensor::{apple_view, AppleView};
@@ -437,6 +438,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             ("returns", &ep.returns),
             ("yaw_bins", &ep.yaw_bins),
             ("expert", &ep.expert),
+            ("prev_actions", &ep.prev_actions),
             ("view_class", &ep.view_class),
         ];
         Tensor::write_npz(&named, file)?;
