@@ -1237,13 +1237,10 @@ fn head_skip_heads_read_the_core_and_the_encoder() {
         let w = param(&format!("heads.{head}.weight")); // [out, H + E]
         assert_eq!(w.size()[1], h + e);
         let bias = param(&format!("heads.{head}.bias"));
-        let want = out.core_output.matmul(&w.narrow(1, 0, h).tr())
-            + out.encoded.matmul(&w.narrow(1, h, e).tr())
-            + bias;
+        let core_only = out.core_output.matmul(&w.narrow(1, 0, h).tr()) + bias;
+        let want = &core_only + out.encoded.matmul(&w.narrow(1, h, e).tr());
         assert!(f64::try_from((&want - &got).abs().max()).unwrap() < 1e-9);
         // The encoder's share is not zero: dropping it changes the output.
-        let core_only =
-            out.core_output.matmul(&w.narrow(1, 0, h).tr()) + param(&format!("heads.{head}.bias"));
         assert!(f64::try_from((&core_only - &got).abs().max()).unwrap() > 1e-6);
     }
 }
