@@ -220,6 +220,9 @@ pub struct AgentConfig {
     /// Reward prediction weighs its two classes equally
     /// ([`crate::losses::balanced_reward_loss`]); default false (the plain mean of (4-4)).
     pub reward_balance: bool,
+    /// Transitions the reward-prediction target looks ahead ([`crate::losses::reward_within`]);
+    /// 1 = the thesis's next transition.
+    pub reward_horizon: i64,
     /// Learning rate of α and β_i as a multiple of the network's (annealed together); default 1.
     pub loss_weights_lr_scale: f64,
     /// Learning rate of the value head (`heads.baseline.*`) as a multiple of the network's;
@@ -301,6 +304,7 @@ impl Default for AgentConfig {
             aux_scale: AuxScale::Mean,
             learn_alpha: true,
             reward_balance: false,
+            reward_horizon: 1,
             loss_weights_lr_scale: 1.0,
             baseline_lr_scale: 1.0,
             core_lr_scale: 1.0,

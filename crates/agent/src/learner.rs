@@ -566,7 +566,11 @@ impl Learner {
                 AuxTerm::Reward => {
                     let logits = out.reward_logits.as_ref().ok_or_else(missing_head)?;
                     // output at step i predicts the reward of transition i → i+1 (4-4)
-                    let next = f(&tail(&batch.rewards));
+                    let next = losses::reward_within(
+                        &f(&tail(&batch.rewards)),
+                        &tail(&batch.dones).to_device(dev),
+                        cfg.reward_horizon,
+                    );
                     if cfg.reward_balance {
                         losses::balanced_reward_loss(&head(logits), &next)
                     } else {

@@ -128,6 +128,26 @@ pub fn balanced_reward_loss(logits: &Tensor, next_rewards: &Tensor) -> Tensor {
     ((&mean_pos + &mean_neg) * 0.5).where_self(&both, &ce.mean(kind))
 }
 
+/// The reward-prediction target over `k` transitions: 1 at step t when a reward > 0 comes in
+/// transitions t → t+1 … t+k−1 → t+k of the same episode, else 0. `next_rewards` [T, B] as in
+/// [`reward_loss`]; `next_dones` [T, B] true where transition t → t+1 ended the episode. The
+/// unroll's last k − 1 steps see only the transitions left in it. k = 1: the thesis's target.
+pub fn reward_within(next_rewards: &Tensor, next_dones: &Tensor, k: i64) -> Tensor {
+    let t = next_rewards.size()[0];
+    let positive = next_rewards.gt(0.0); // [T, B]
+    let ahead = |x: &Tensor, j: i64, fill: bool| {
+        let pad = x.narrow(0, 0, j).full_like(i64::from(fill)); // [j, B] bool
+        Tensor::cat(&[x.narrow(0, j, t - j), pad], 0) // row i: x[i + j]
+    };
+    let mut hit = positive.shallow_clone();
+    let mut open = next_dones.logical_not(); // the episode goes on after transition i
+    for j in 1..k.min(t) {
+        hit = hit.logical_or(&open.logical_and(&ahead(&positive, j, false)));
+        open = open.logical_and(&ahead(next_dones, j, true).logical_not());
+    }
+    hit.to_kind(next_rewards.kind())
+}
+
 /// Fixed weighting (4-7)/(4-8): `L_base + Σ_i λ_i L_i`. `aux`: pairs (λ_i, L_i).
 pub fn fixed_weighting(base: &Tensor, aux: &[(f64, &Tensor)]) -> Tensor {
     aux.iter()
@@ -198,6 +218,18 @@ mod tests {
         let bins = Tensor::from_slice(&[1i64, 0]).view([1, 2]);
         let want = ((lse(0.0, 1.0) - 1.0) + (lse(2.0, 0.0) - 2.0)) / 2.0;
         assert!((val(&yaw_loss(&logits, &bins)) - want).abs() < 1e-12);
+    }
+
+    #[test]
+    fn reward_within_looks_k_transitions_ahead_and_stops_at_episode_ends() {
+        // One column, T = 6: rewards of transitions 0→1 … 5→6; the episode ends at 3→4.
+        let r = Tensor::from_slice(&[0f32, 0., 1., 0., 0., 1.]).view([6, 1]);
+        let d = Tensor::from_slice(&[false, false, false, true, false, false]).view([6, 1]);
+        let got = |k| Vec::<f32>::try_from(reward_within(&r, &d, k).view([-1])).unwrap();
+        assert_eq!(got(1), [0., 0., 1., 0., 0., 1.]); // the thesis's target
+        assert_eq!(got(2), [0., 1., 1., 0., 1., 1.]);
+        assert_eq!(got(3), [1., 1., 1., 0., 1., 1.]); // step 3's episode ends before step 5's reward
+        assert_eq!(got(100), [1., 1., 1., 0., 1., 1.]);
     }
 
     #[test]

@@ -38,6 +38,7 @@ pub fn agent_config(
         },
         learn_alpha: h.learn_alpha,
         reward_balance: h.reward_balance,
+        reward_horizon: h.reward_horizon as i64,
         loss_weights_lr_scale: h.loss_weights_lr_scale,
         baseline_lr_scale: h.baseline_lr_scale,
         core_lr_scale: h.core_lr_scale,

@@ -170,6 +170,10 @@ pub struct Hyper {
     /// (`agent::losses::balanced_reward_loss`), as UNREAL's skewed sampling does; default
     /// false (the thesis's plain mean, where 0.4 % positives leave the head at its marginal).
     pub reward_balance: bool,
+    /// The reward-prediction target looks this many transitions ahead: positive when a reward
+    /// comes within them, in the same episode and unroll (`agent::losses::reward_within`);
+    /// default 1 (the thesis: the next transition only).
+    pub reward_horizon: usize,
 }
 
 impl Default for Hyper {
@@ -199,6 +203,7 @@ impl Default for Hyper {
             replay_fraction: 0.0,
             replay_capacity: 256,
             reward_balance: false,
+            reward_horizon: 1,
         }
     }
 }
@@ -406,6 +411,7 @@ pub const FIELDS: &[(&str, &str)] = &[
     ("hyper.replay_fraction", "0 <= x < 1"),
     ("hyper.replay_capacity", "1 ..= 100000 trajectories"),
     ("hyper.reward_balance", "true | false"),
+    ("hyper.reward_horizon", "1 ..= 1000 transitions"),
     ("threads.env", "1 ..= 256"),
     ("threads.inference", "1 ..= 256"),
     ("threads.learner", "1 ..= 256"),
@@ -532,6 +538,7 @@ impl ExperimentConfig {
             1,
             100_000,
         )?;
+        range_u("hyper.reward_horizon", h.reward_horizon as u64, 1, 1000)?;
         if !(0.0..1.0).contains(&h.rmsprop_decay) {
             return Err(invalid("hyper.rmsprop_decay", h.rmsprop_decay));
         }
