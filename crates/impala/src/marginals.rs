@@ -18,8 +18,10 @@ pub struct Marginals {
     position_sq: [f64; 3],
     /// Σ of each local-map pixel.
     map_sum: Vec<f64>,
-    /// Transitions with a positive reward.
+    /// Steps whose reward-prediction target is positive.
     rewarded: f64,
+    /// Transitions that target looks ahead (`hyper.reward_horizon`; 0 is taken as 1).
+    reward_horizon: i64,
 }
 
 fn to_vec(t: &Tensor) -> Vec<f64> {
@@ -36,6 +38,14 @@ fn add_into(acc: &mut Vec<f64>, add: &[f64]) {
 }
 
 impl Marginals {
+    /// Empty statistics for a reward-prediction target over `reward_horizon` transitions.
+    pub fn new(reward_horizon: i64) -> Self {
+        Marginals {
+            reward_horizon,
+            ..Marginals::default()
+        }
+    }
+
     /// Adds the targets of `batch` ([T+1, B, …]; steps 0..T−1, rewards of transitions 1..T).
     pub fn add(&mut self, batch: &Batch) {
         let t1 = batch.rewards.size()[0];
@@ -67,7 +77,12 @@ impl Marginals {
                 .sum_dim_intlist(0, false, Kind::Double);
             add_into(&mut self.map_sum, &to_vec(&s));
         }
-        let rewarded = batch.rewards.narrow(0, 1, t).gt(0.0).sum(Kind::Double);
+        let target = agent::losses::reward_within(
+            &batch.rewards.narrow(0, 1, t),
+            &batch.dones.narrow(0, 1, t),
+            self.reward_horizon.max(1),
+        );
+        let rewarded = target.sum(Kind::Double);
         self.rewarded += f64::try_from(rewarded).unwrap_or(0.0);
     }
 

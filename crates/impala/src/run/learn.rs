@@ -82,7 +82,7 @@ impl<'a> LearnerLoop<'a> {
                 },
                 cfg.seed,
             ),
-            marginals: Marginals::default(),
+            marginals: Marginals::new(cfg.hyper.reward_horizon as i64),
             bad_streak: 0,
             last_checkpoint: Instant::now(),
             checkpoint: None,
