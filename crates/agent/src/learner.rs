@@ -700,7 +700,7 @@ impl Learner {
             if w == 0.0 || !l.requires_grad() {
                 continue;
             }
-            let grads = Tensor::run_backward(&[l], &params, true, true);
+            let grads = Tensor::run_backward(&[l], &params, true, false); // keep the graph, no double-backward graph
             let (g_enc, g_core) = grads.split_at(encoder.len());
             out.encoder.push((name.clone(), w.abs() * norm(g_enc)));
             out.core.push((name, w.abs() * norm(g_core)));
