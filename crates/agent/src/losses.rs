@@ -131,7 +131,7 @@ pub fn balanced_reward_loss(logits: &Tensor, next_rewards: &Tensor) -> Tensor {
 /// The reward-prediction target over `k` transitions: 1 at step t when a reward > 0 comes in
 /// transitions t → t+1 … t+k−1 → t+k of the same episode, else 0. `next_rewards` [T, B] as in
 /// [`reward_loss`]; `next_dones` [T, B] true where transition t → t+1 ended the episode. The
-/// unroll's last k − 1 steps see only the transitions left in it. k = 1: the thesis's target.
+/// unroll's last k − 1 steps see only the transitions left in it. k ≤ 1: the thesis's target.
 pub fn reward_within(next_rewards: &Tensor, next_dones: &Tensor, k: i64) -> Tensor {
     let t = next_rewards.size()[0];
     let positive = next_rewards.gt(0.0); // [T, B]
@@ -227,6 +227,7 @@ mod tests {
         let d = Tensor::from_slice(&[false, false, false, true, false, false]).view([6, 1]);
         let got = |k| Vec::<f32>::try_from(reward_within(&r, &d, k).view([-1])).unwrap();
         assert_eq!(got(1), [0., 0., 1., 0., 0., 1.]); // the thesis's target
+        assert_eq!(got(0), got(1)); // k ≤ 1 is the one-step target (the marginals' default)
         assert_eq!(got(2), [0., 1., 1., 0., 1., 1.]);
         assert_eq!(got(3), [1., 1., 1., 0., 1., 1.]); // step 3's episode ends before step 5's reward
         assert_eq!(got(100), [1., 1., 1., 0., 1., 1.]);

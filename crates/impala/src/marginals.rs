@@ -80,7 +80,7 @@ impl Marginals {
         let target = agent::losses::reward_within(
             &batch.rewards.narrow(0, 1, t),
             &batch.dones.narrow(0, 1, t),
-            self.reward_horizon.max(1),
+            self.reward_horizon,
         );
         let rewarded = target.sum(Kind::Double);
         self.rewarded += f64::try_from(rewarded).unwrap_or(0.0);
